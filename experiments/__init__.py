@@ -1,0 +1,1 @@
+"""experiments: typed experiment configs, plug-in registry, runner, metrics, reports and CLI."""

@@ -1,0 +1,93 @@
+"""The five plug-in interfaces of the SMC framework.
+
+Every plug-in is vectorised over particles: states are ``(N, D)`` float64 arrays with a
+leading particle axis. Interfaces are :class:`typing.Protocol` classes, so a user's plug-in is
+any small class with the right methods; nothing forces inheritance.
+
+Pairwise densities return ``(M, N)`` arrays: entry ``[m, n]`` is the log density of
+``new[m]`` given ``old[n]``. The marginal weighting scheme needs them; the standard scheme
+only needs the cheap paired form (``new[i]`` given ``old[i]``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Initial", "TransitionPrior", "Proposal", "Likelihood", "Resampler"]
+
+
+@runtime_checkable
+class Initial(Protocol):
+    """Distribution of the state at the first frame, before any observation."""
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Draw ``n`` states, shape ``(n, D)``."""
+        ...
+
+
+@runtime_checkable
+class TransitionPrior(Protocol):
+    """The dynamics ``p(x_t | x_{t-1})``."""
+
+    def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Draw one child per parent: ``(N, D) -> (N, D)``."""
+        ...
+
+    def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Pairwise ``log p(new[m] | old[n])``: ``(M, D), (N, D) -> (M, N)``."""
+        ...
+
+    def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Paired ``log p(new[i] | old[i])``: ``(N, D), (N, D) -> (N,)``."""
+        ...
+
+
+@runtime_checkable
+class Proposal(Protocol):
+    """The importance distribution ``q(x_t | x_{t-1}, z_t)``.
+
+    The filter passes its ``prior`` to every call, so a proposal that reuses the dynamics
+    (the bootstrap proposal *is* the prior) needs no wiring at construction time.
+    """
+
+    def propose(
+        self,
+        parents: np.ndarray,
+        observation: Any,
+        rng: np.random.Generator,
+        prior: TransitionPrior,
+    ) -> np.ndarray:
+        """Draw one child per parent: ``(N, D) -> (N, D)``."""
+        ...
+
+    def log_density(
+        self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
+    ) -> np.ndarray:
+        """Pairwise ``log q(new[m] | parents[n], z)``: ``-> (M, N)``."""
+        ...
+
+    def log_density_paired(
+        self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
+    ) -> np.ndarray:
+        """Paired ``log q(new[i] | parents[i], z)``: ``-> (N,)``."""
+        ...
+
+
+@runtime_checkable
+class Likelihood(Protocol):
+    """The observation model ``p(z_t | x_t)``."""
+
+    def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``log p(z | states[n])`` for every particle: ``(N, D) -> (N,)``."""
+        ...
+
+
+@runtime_checkable
+class Resampler(Protocol):
+    """Draws ancestor indices from normalised weights."""
+
+    def __call__(self, weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``(N,)`` weights summing to 1 (within float error) -> ``(N,)`` int64 ancestors."""
+        ...
