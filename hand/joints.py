@@ -60,7 +60,8 @@ def joint_index(name: str) -> int:
     try:
         return JOINT_NAMES.index(name)
     except ValueError:
-        raise KeyError(f"unknown joint {name!r}; expected one of {', '.join(JOINT_NAMES)}") from None
+        known = ", ".join(JOINT_NAMES)
+        raise KeyError(f"unknown joint {name!r}; expected one of {known}") from None
 
 
 def limits_array() -> tuple[np.ndarray, np.ndarray]:
