@@ -1,9 +1,43 @@
-"""The ``handsmc`` command line."""
+"""The ``handsmc`` command line.
+
+Commands
+--------
+``handsmc run CONFIG [--out DIR] [--methods a,b] [--set key=value ...] [--workers N]``
+    run an experiment file (or a built-in config name); writes config.yaml, <method>/frames.csv,
+    summary.json, report.md, plots and overlay animations.
+``handsmc demo [--out DIR]``
+    the paper's comparison on a shipped real-motion sequence (the embedded ``demo`` config).
+``handsmc sweep CONFIG --grid key=v1,v2 ... [--executor local|dask] [--address URL]``
+    the product of methods x grid values x seeds, resumable, on a process pool or Dask.
+``handsmc validate CONFIG [--set ...]``
+    check a file and print the fully resolved config.
+``handsmc plugins``
+    list the registered plug-ins and their parameters.
+``handsmc learn``, ``handsmc render``, ``handsmc export-trajectories``
+    rebuild the natural-motion model; render a trajectory to frames and overlays; export the
+    test subjects' recorded motion as trajectory CSVs.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+__all__ = ["build_parser", "main"]
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", help="experiment YAML file, or a built-in name (demo, ...)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field by dotted path, e.g. --set sequence.n_frames=50 (repeatable)",
+    )
+    p.add_argument("--methods", default=None, help="comma-separated subset of the methods")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -12,18 +46,213 @@ def build_parser() -> argparse.ArgumentParser:
         prog="handsmc",
         description="Sequential Monte Carlo tracking of natural hand articulation.",
     )
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run an experiment file")
+    _add_config_args(p)
+    p.add_argument("--out", default=None, help="output folder (default: runs/<name>-<hash>)")
+    p.add_argument("--workers", type=int, default=1, help="parallel runs (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    p = sub.add_parser("demo", help="the paper's comparison on a shipped real-motion sequence")
+    p.add_argument("--out", default="handsmc-demo", help="output folder (default handsmc-demo)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    p = sub.add_parser("sweep", help="run a grid of runs (resumable; local pool or Dask)")
+    _add_config_args(p)
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="a sweep axis: dotted key (or n_particles, seed, method) and its values",
+    )
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--address", default=None, help="Dask scheduler, tcp://host:port")
+    p.add_argument("--workers", type=int, default=1, help="local processes / LocalCluster workers")
+    p.add_argument("--out", default=None, help="sweep folder (default: sweeps/<name>)")
+    p.add_argument("--no-resume", action="store_true", help="redo runs already finished")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    p = sub.add_parser("validate", help="validate a config and print it fully resolved")
+    _add_config_args(p)
+
+    sub.add_parser("plugins", help="list registered plug-ins and their parameters")
+
+    p = sub.add_parser("learn", help="learn the natural-motion model from glove recordings")
+    p.add_argument("--data", default=None, help="real_glove folder (default $HANDSMC_SHARED_DATA)")
+    p.add_argument("--out", required=True, help="model file to write (JSON)")
+    p.add_argument("--variance", type=float, default=None, help="explained-variance target")
+    p.add_argument("--n-components", type=int, default=None, help="PCA dimension k")
+    p.add_argument("--n-bases", type=int, default=None, help="basis configurations M")
+    p.add_argument("--basis-method", choices=("kmeans", "finger_state"), default=None)
+    p.add_argument("--graph", choices=("learned", "complete"), default=None)
+    p.add_argument("--seed", type=int, default=None)
+
+    p = sub.add_parser("render", help="render a trajectory CSV to frames and model overlays")
+    p.add_argument("trajectory", help="CSV with a header of the 20 joint names (degrees)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="sequence/render fields, e.g. --set sequence.render.clutter=1")  # fmt: skip
+    p.add_argument("--png", action="store_true", help="also write every frame as PNG")
+
+    p = sub.add_parser(
+        "export-trajectories", help="export the test subjects' recorded motion as CSVs"
+    )
+    p.add_argument("--data", default=None, help="real_glove folder (default $HANDSMC_SHARED_DATA)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--rate", type=float, default=30.0, help="frame rate, Hz")
     return parser
 
 
+def _methods(arg: str | None) -> list[str] | None:
+    return None if arg is None else [m for m in arg.split(",") if m.strip()]
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from experiments.experiment import run_experiment
+    from experiments.loading import load_config, select_methods
+
+    cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
+    result = run_experiment(cfg, args.out, workers=args.workers, progress=not args.quiet)
+    print(result.table, end="")
+    print(f"results in {result.out_dir}")
+    return 1 if result.failed else 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from experiments.experiment import run_experiment
+    from experiments.loading import load_config
+
+    cfg = load_config("demo", args.overrides)
+    workers = 2 if args.workers is None else args.workers
+    result = run_experiment(cfg, args.out, workers=workers, progress=not args.quiet)
+    print(result.table, end="")
+    print(f"report: {Path(result.out_dir) / 'report.md'}")
+    return 1 if result.failed else 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from experiments.loading import load_config, select_methods
+    from experiments.report import format_table
+    from experiments.sweep import parse_grid, run_sweep
+
+    cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
+    out = args.out or str(Path("sweeps") / cfg.name)
+    res = run_sweep(
+        cfg,
+        out,
+        parse_grid(args.grid),
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.quiet,
+        resume=not args.no_resume,
+    )
+    from experiments.io import read_json
+
+    summary = read_json(Path(out) / "summary.json")
+    print(format_table(summary["groups"]), end="")
+    print(
+        f"{len(res.payloads)} runs: {len(res.ran)} ran, {len(res.skipped)} already done, "
+        f"{len(res.failed)} failed; results in {out}"
+    )
+    for p in res.failed:
+        print(f"FAILED {p['method']} seed={p['seed']} {p.get('point')}: {p['error']}")
+    return 1 if res.failed else 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from experiments.loading import config_hash, dump_config, load_config, select_methods
+
+    cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
+    print(dump_config(cfg), end="")
+    print(f"# valid; config hash {config_hash(cfg)}")
+    return 0
+
+
+def _cmd_plugins(args: argparse.Namespace) -> int:
+    from experiments.registry import default_registry
+
+    for role, rows in default_registry().describe().items():
+        print(f"{role}:")
+        for r in rows:
+            params = ", ".join(f"{k}={v!r}" for k, v in r["params"].items())
+            print(f"  {r['name']}({params})")
+            if r["doc"]:
+                print(f"      {r['doc']}")
+    return 0
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from experiments.tools import learn_model
+
+    model = learn_model(
+        args.data,
+        args.out,
+        variance=args.variance,
+        n_components=args.n_components,
+        n_bases=args.n_bases,
+        basis_method=args.basis_method,
+        graph=args.graph,
+        seed=args.seed,
+    )
+    print(f"wrote {args.out}: {model!r}")
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from experiments.tools import render_trajectory
+
+    written = render_trajectory(args.trajectory, args.out, args.overrides, png=args.png)
+    for p in written:
+        print(p)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from hand.glove import export_test_trajectories
+
+    paths = export_test_trajectories(args.out, args.data, rate_hz=args.rate)
+    print(f"wrote {len(paths)} trajectories to {args.out}")
+    return 0
+
+
+_COMMANDS = {
+    "run": _cmd_run,
+    "demo": _cmd_demo,
+    "sweep": _cmd_sweep,
+    "validate": _cmd_validate,
+    "plugins": _cmd_plugins,
+    "learn": _cmd_learn,
+    "render": _cmd_render,
+    "export-trajectories": _cmd_export,
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``handsmc`` console script."""
+    """Entry point of the ``handsmc`` console script; returns the exit status.
+
+    Errors in the user's input (a bad config, a missing file, a malformed trajectory) are
+    printed as one readable message with exit status 2, without a traceback.
+    """
+    from experiments.errors import ExperimentError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
-    return 0
+    try:
+        return _COMMANDS[args.command](args)
+    except (ExperimentError, FileNotFoundError) as err:
+        print(f"handsmc {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"handsmc {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

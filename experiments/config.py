@@ -1,0 +1,297 @@
+"""The pydantic models of an experiment file.
+
+An experiment declares everything a run needs: the object model, the natural-motion model,
+the sequence, one or more tracking methods (each naming its plug-ins by registered name with
+typed parameters), the metrics, the seeds and where results go. Every model forbids unknown
+keys. Plug-in parameters are validated against the plug-in's own parameter model and stored
+fully resolved (defaults filled in), so the saved ``config.yaml`` of a run reproduces it alone.
+
+See :func:`experiments.loading.load_config` for reading files with readable errors.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from experiments.registry import Registry, default_registry
+
+__all__ = [
+    "PACKAGE_SCHEME",
+    "StrictModel",
+    "PluginSpec",
+    "ObjectConfig",
+    "MotionModelConfig",
+    "RenderConfig",
+    "InitialPoseConfig",
+    "SequenceConfig",
+    "MethodConfig",
+    "MetricsConfig",
+    "OutputConfig",
+    "ExperimentConfig",
+    "PATH_FIELDS",
+]
+
+# Files shipped inside the installed packages: "package://hand/data/trajectories/x.csv".
+PACKAGE_SCHEME = "package://"
+
+# Dotted paths of the fields holding file paths (resolved against the experiment file).
+PATH_FIELDS: tuple[str, ...] = (
+    "object.path",
+    "motion_model.path",
+    "sequence.path",
+    "sequence.truth_path",
+)
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+def _resolve_path(value: str | None, info: ValidationInfo) -> str | None:
+    """Make a relative path absolute against the context's ``base_dir`` (default: cwd)."""
+    if value is None or value.startswith(PACKAGE_SCHEME):
+        return value
+    p = Path(value).expanduser()
+    if not p.is_absolute():
+        base = (info.context or {}).get("base_dir") or Path.cwd()
+        p = Path(base) / p
+    return str(p.resolve())
+
+
+class PluginSpec(StrictModel):
+    """A plug-in by registered name (or import path) with its parameters.
+
+    In YAML either a bare name (``resampler: systematic``) or a mapping
+    (``proposal: {name: manifold, params: {sigma_s: 0.1}}``).
+    """
+
+    name: str = Field(description="registered name, or an import path 'package.module:Object'")
+    params: dict[str, Any] = Field(default_factory=dict, description="the plug-in's parameters")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_name(cls, data: Any) -> Any:
+        return {"name": data} if isinstance(data, str) else data
+
+
+class ObjectConfig(StrictModel):
+    """The articulated object: the cardboard hand (by hand length and breadth) or a spec file."""
+
+    kind: Literal["hand", "spec"] = Field("hand", description="the hand, or any spec file")
+    hand_length: float = Field(160.0, gt=0, description="HL, wrist to middle fingertip, pixels")
+    hand_breadth: float | None = Field(
+        None, gt=0, description="HB, across the metacarpals, pixels (default 0.455 HL)"
+    )
+    path: str | None = Field(
+        None, description="spec YAML when kind is 'spec' (package://hand/specs/<name>.yaml)"
+    )
+
+    _abs_path = field_validator("path")(_resolve_path)
+
+    @model_validator(mode="after")
+    def _need_path(self) -> ObjectConfig:
+        if self.kind == "spec" and self.path is None:
+            raise ValueError("object.path is required when object.kind is 'spec'")
+        return self
+
+
+class MotionModelConfig(StrictModel):
+    """The natural-motion (configuration-space) model: the shipped one or a saved file."""
+
+    source: Literal["shipped", "file"] = "shipped"
+    path: str | None = None
+
+    _abs_path = field_validator("path")(_resolve_path)
+
+    @model_validator(mode="after")
+    def _need_path(self) -> MotionModelConfig:
+        if self.source == "file" and self.path is None:
+            raise ValueError("motion_model.path is required when motion_model.source is 'file'")
+        return self
+
+
+class RenderConfig(StrictModel):
+    """How a joint-angle trajectory becomes images (sources ``synthetic`` and ``trajectory``)."""
+
+    width: int = Field(320, ge=16)
+    height: int = Field(240, ge=16)
+    start: tuple[float, float] | None = Field(
+        None, description="initial global translation [tx, ty] px; default: centred"
+    )
+    drift_px: float = Field(
+        1.0, ge=0, description="std of the per-frame random-walk step of the global translation"
+    )
+    max_offset_px: float = Field(
+        20.0, ge=0, description="the drift is kept within this distance of the start"
+    )
+    clutter: float = Field(0.5, ge=0, description="background clutter strength (0 = plain)")
+    noise: float = Field(0.02, ge=0, description="sensor noise std, fraction of full range")
+    mismatch: float = Field(
+        0.0, ge=0, description="relative change of the rendering hand's proportions"
+    )
+    seed: int = Field(0, ge=0, description="seed of drift, clutter and noise")
+
+
+class InitialPoseConfig(StrictModel):
+    """The state at the first frame of a ``frames`` sequence (real images have no truth)."""
+
+    joint_angles: dict[str, float] | list[float] = Field(
+        default_factory=dict, description="degrees: a mapping joint -> angle, or all in order"
+    )
+    translation: tuple[float, float] = Field(description="[tx, ty] pixels")
+
+
+class SequenceConfig(StrictModel):
+    """The image sequence to track.
+
+    ``source``:
+
+    - ``synthetic``: a natural-motion generator with a seed, rendered;
+    - ``trajectory``: ``path`` is a CSV with a header of the 20 joint names (degrees, one row
+      per frame), rendered with ``render`` (drift, clutter, noise);
+    - ``frames``: ``path`` is a folder of images or a video, with ``initial_pose`` (and an
+      optional ``truth_path`` trajectory CSV for metrics).
+    """
+
+    source: Literal["synthetic", "trajectory", "frames"] = "synthetic"
+    path: str | None = None
+    truth_path: str | None = None
+    n_frames: int | None = Field(None, ge=1, description="synthetic length, or truncate to this")
+    start_frame: int = Field(0, ge=0)
+    stride: int = Field(1, ge=1, description="use every stride-th frame")
+    seed: int = Field(0, ge=0, description="seed of the synthetic motion generator")
+    generator: dict[str, Any] = Field(
+        default_factory=dict, description="parameters of the synthetic motion generator"
+    )
+    render: RenderConfig = Field(default_factory=RenderConfig)
+    observation: dict[str, Any] = Field(
+        default_factory=dict, description="parameters of the observation pipeline"
+    )
+    initial_pose: InitialPoseConfig | None = None
+
+    _abs_paths = field_validator("path", "truth_path")(_resolve_path)
+
+    @model_validator(mode="after")
+    def _check_source(self) -> SequenceConfig:
+        if self.source in ("trajectory", "frames") and self.path is None:
+            raise ValueError(f"sequence.path is required when sequence.source is {self.source!r}")
+        if self.source == "frames" and self.initial_pose is None:
+            raise ValueError("sequence.initial_pose is required when sequence.source is 'frames'")
+        if self.source == "synthetic" and self.n_frames is None:
+            raise ValueError("sequence.n_frames is required when sequence.source is 'synthetic'")
+        return self
+
+
+def _check_plugin(role: str, spec: PluginSpec, info: ValidationInfo) -> PluginSpec:
+    registry: Registry = (info.context or {}).get("registry") or default_registry()
+    params = registry.validate_params(role, spec.name, spec.params)
+    return PluginSpec(name=spec.name, params=params)
+
+
+class MethodConfig(StrictModel):
+    """One tracking method: a state space, plug-ins, weighting, N and the ESS threshold."""
+
+    name: str = Field(description="unique identifier (letters, digits, _ . -)")
+    state_space: Literal["joint", "config"] = Field(
+        description="'joint': 20 joint angles; 'config': the k-D configuration space"
+    )
+    pose: Literal["translation", "similarity"] = Field(
+        "translation", description="global pose in the state: 2-D translation, or + rotation/scale"
+    )
+    initial: PluginSpec = Field(default_factory=lambda: PluginSpec(name="around_start"))
+    prior: PluginSpec
+    proposal: PluginSpec = Field(default_factory=lambda: PluginSpec(name="bootstrap"))
+    likelihood: PluginSpec
+    resampler: PluginSpec = Field(default_factory=lambda: PluginSpec(name="systematic"))
+    weighting: Literal["standard", "marginal"] = "standard"
+    n_particles: int = Field(ge=1)
+    ess_threshold: float = Field(
+        0.5, ge=0.0, le=1.0, description="resample when ESS/N < this; 1.0 = every step"
+    )
+
+    @field_validator("name")
+    @classmethod
+    def _name_ok(cls, v: str) -> str:
+        if not _NAME_RE.match(v):
+            raise ValueError(f"method name {v!r} must use only letters, digits, '_', '.', '-'")
+        return v
+
+    @field_validator("initial", "prior", "proposal", "likelihood", "resampler")
+    @classmethod
+    def _registered(cls, v: PluginSpec, info: ValidationInfo) -> PluginSpec:
+        return _check_plugin(info.field_name, v, info)
+
+
+class MetricsConfig(StrictModel):
+    """Parameters of the tracking-loss rule (see :mod:`experiments.metrics`)."""
+
+    lost_fraction: float = Field(
+        0.1, gt=0, description="lost threshold: this fraction of the hand length in pixels"
+    )
+    lost_run: int = Field(10, ge=1, description="consecutive frames above threshold = lost")
+
+
+class OutputConfig(StrictModel):
+    """What a run writes besides config.yaml, frames.csv, summary.json and report.md."""
+
+    dir: str | None = Field(None, description="default output folder (--out overrides)")
+    plots: bool = True
+    animation: bool = True
+    animation_frames: int = Field(60, ge=2, description="at most this many frames per GIF")
+
+
+class ExperimentConfig(StrictModel):
+    """A whole experiment; see the module docstring."""
+
+    name: str = "experiment"
+    description: str = ""
+    object: ObjectConfig = Field(default_factory=ObjectConfig)
+    motion_model: MotionModelConfig = Field(default_factory=MotionModelConfig)
+    sequence: SequenceConfig
+    methods: list[MethodConfig] = Field(min_length=1)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+    grid: dict[str, list[Any]] = Field(
+        default_factory=dict, description="sweep axes: dotted key -> values (handsmc sweep)"
+    )
+
+    @field_validator("seeds")
+    @classmethod
+    def _seeds_ok(cls, v: list[int]) -> list[int]:
+        if any(s < 0 for s in v):
+            raise ValueError("seeds must be non-negative integers")
+        if len(set(v)) != len(v):
+            raise ValueError(f"seeds must be distinct, got {v}")
+        return v
+
+    @field_validator("methods")
+    @classmethod
+    def _unique_methods(cls, v: list[MethodConfig]) -> list[MethodConfig]:
+        names = [m.name for m in v]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"method names must be unique; repeated: {', '.join(dup)}")
+        return v
+
+    def method(self, name: str) -> MethodConfig:
+        """The method called ``name`` (a KeyError listing the names otherwise)."""
+        for m in self.methods:
+            if m.name == name:
+                return m
+        raise KeyError(f"no method {name!r}; methods: {', '.join(m.name for m in self.methods)}")

@@ -1,0 +1,240 @@
+"""Tracking metrics, defined once for every experiment.
+
+Definitions
+-----------
+joint-angle error (degrees)
+    per frame, the RMS over the J joints (20 for the hand) of the difference between the
+    estimate and the truth, the estimate being the particles' weighted mean mapped to joint
+    angles (in configuration space the weighted mean of X is mapped through the PCA model,
+    ``theta = theta_0 + P X``; the map is affine, so this equals the weighted mean of the
+    particles' joint angles).
+fingertip error (pixels)
+    per frame, the mean over the fingertips (the model's end effectors: the 5 distal
+    phalanges' tips for the hand) of the 2-D distance between the tip as the model projects
+    the estimate and as it projects the truth.
+lost
+    track is lost from the first frame of the first run of at least ``run`` (10) consecutive
+    frames whose fingertip error exceeds ``fraction`` (10 %) of the hand length in pixels;
+    ``lost_at_frame`` is that frame's index (0-based), ``None`` when it never happens.
+tracked fraction
+    frames before the loss divided by the number of frames (1.0 when never lost).
+
+Frames without ground truth have NaN errors; a NaN never counts as above the threshold.
+
+Examples
+--------
+>>> import numpy as np
+>>> from experiments.metrics import lost_at_frame, tracked_fraction
+>>> err = np.r_[np.zeros(5), np.full(12, 50.0), np.zeros(3)]
+>>> lost_at_frame(err, threshold=18.0, run=10)
+5
+>>> tracked_fraction(5, len(err))
+0.25
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "joint_angle_error_deg",
+    "fingertip_error_px",
+    "fingertips",
+    "loss_threshold_px",
+    "lost_at_frame",
+    "tracked_fraction",
+    "summarise_run",
+    "aggregate_runs",
+    "SUMMARY_KEYS",
+]
+
+SUMMARY_KEYS: tuple[str, ...] = (
+    "tracked_fraction",
+    "lost_at_frame",
+    "mean_joint_error_deg",
+    "mean_tip_error_px",
+    "fps",
+    "n_particles",
+)
+
+
+def _as_2d(a: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2:
+        raise ValueError(f"{name} must be (T, J), got shape {a.shape}")
+    return a
+
+
+def joint_angle_error_deg(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Per-frame RMS joint-angle error in degrees.
+
+    Parameters
+    ----------
+    estimate, truth
+        ``(T, J)`` joint angles in degrees.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T,)``: ``sqrt(mean_j (estimate - truth)^2)``.
+    """
+    e, t = _as_2d(estimate, "estimate"), _as_2d(truth, "truth")
+    if e.shape != t.shape:
+        raise ValueError(f"estimate {e.shape} and truth {t.shape} must have the same shape")
+    return np.sqrt(np.mean((e - t) ** 2, axis=1))
+
+
+def fingertip_error_px(estimate_tips: np.ndarray, truth_tips: np.ndarray) -> np.ndarray:
+    """Per-frame mean 2-D distance between estimated and true fingertips, pixels.
+
+    Parameters
+    ----------
+    estimate_tips, truth_tips
+        ``(T, F, 2)`` image positions of the F fingertips.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T,)``.
+    """
+    e = np.asarray(estimate_tips, dtype=float)
+    t = np.asarray(truth_tips, dtype=float)
+    if e.ndim != 3 or e.shape[-1] != 2 or e.shape != t.shape:
+        raise ValueError(
+            f"tips must both be (T, F, 2) with equal shapes, got {e.shape} and {t.shape}"
+        )
+    return np.linalg.norm(e - t, axis=-1).mean(axis=1)
+
+
+def fingertips(model: Any, joint_angles: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Image positions ``(T, F, 2)`` of ``model.end_effectors``' tips for T poses.
+
+    Parameters
+    ----------
+    model
+        A ``hand.ArticulatedModel`` (``project``, ``link_names``, ``end_effectors``).
+    joint_angles
+        ``(T, J)`` degrees.
+    pose
+        ``(T, 2)`` or ``(T, 4)`` global pose as ``model.project`` takes it.
+    """
+    proj = model.project(np.asarray(joint_angles, dtype=float), np.asarray(pose, dtype=float))
+    tips = getattr(proj, "end_effector_tips", None)
+    if tips is not None:
+        return np.asarray(tips() if callable(tips) else tips)
+    names = list(model.link_names)
+    idx = [names.index(n) for n in model.end_effectors]
+    return np.asarray(proj.tip)[:, idx, :]
+
+
+def loss_threshold_px(hand_length_px: float, fraction: float = 0.1) -> float:
+    """The fingertip error beyond which a frame counts as off-track: ``fraction * HL``."""
+    if not hand_length_px > 0 or not fraction > 0:
+        raise ValueError(
+            f"hand_length_px and fraction must be positive, got {hand_length_px}, {fraction}"
+        )
+    return float(fraction * hand_length_px)
+
+
+def lost_at_frame(tip_error: np.ndarray, threshold: float, run: int = 10) -> int | None:
+    """First frame of the first run of >= ``run`` consecutive frames with error > threshold.
+
+    Parameters
+    ----------
+    tip_error
+        ``(T,)`` fingertip errors in pixels (NaN = no truth: never above the threshold).
+    threshold
+        Pixels (see :func:`loss_threshold_px`).
+    run
+        Minimum length of the run of bad frames.
+
+    Returns
+    -------
+    int or None
+        The 0-based frame index, or ``None`` if track is never lost.
+    """
+    if run < 1:
+        raise ValueError(f"run must be >= 1, got {run}")
+    err = np.asarray(tip_error, dtype=float)
+    if err.ndim != 1:
+        raise ValueError(f"tip_error must be (T,), got shape {err.shape}")
+    bad = np.nan_to_num(err, nan=-np.inf) > threshold
+    if bad.size < run:
+        return None
+    # windows of `run` frames that are all bad, found with a cumulative sum
+    c = np.concatenate([[0], np.cumsum(bad)])
+    full = np.flatnonzero(c[run:] - c[:-run] == run)
+    return int(full[0]) if full.size else None
+
+
+def tracked_fraction(lost_at: int | None, n_frames: int) -> float:
+    """Frames before the loss over all frames (1.0 when never lost)."""
+    if n_frames < 1:
+        raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+    return 1.0 if lost_at is None else float(lost_at) / float(n_frames)
+
+
+def _nanmean(a: np.ndarray) -> float | None:
+    a = np.asarray(a, dtype=float)
+    if a.size == 0 or not np.isfinite(a).any():
+        return None
+    return float(np.nanmean(a))
+
+
+def summarise_run(
+    joint_error: np.ndarray,
+    tip_error: np.ndarray,
+    seconds: float,
+    n_particles: int,
+    hand_length_px: float,
+    fraction: float = 0.1,
+    run: int = 10,
+) -> dict[str, Any]:
+    """The summary of one run (one method, one seed): the :data:`SUMMARY_KEYS`.
+
+    ``mean_*`` are means over all frames (NaN frames skipped; ``None`` if there is no truth);
+    ``fps`` is frames per second of filtering (observation processing excluded).
+    """
+    tip = np.asarray(tip_error, dtype=float)
+    n = int(tip.shape[0])
+    lost = lost_at_frame(tip, loss_threshold_px(hand_length_px, fraction), run)
+    return {
+        "tracked_fraction": tracked_fraction(lost, n),
+        "lost_at_frame": lost,
+        "mean_joint_error_deg": _nanmean(joint_error),
+        "mean_tip_error_px": _nanmean(tip),
+        "fps": float(n / seconds) if seconds > 0 else None,
+        "n_particles": int(n_particles),
+        "n_frames": n,
+    }
+
+
+def aggregate_runs(per_seed: Mapping[Any, Mapping[str, Any]] | Sequence[Mapping[str, Any]]):
+    """Aggregate per-seed summaries of one method.
+
+    Means (and standard deviations, ``*_std``) over seeds of ``tracked_fraction``, the mean
+    errors and ``fps``; ``lost_at_frame`` is the mean over the seeds that lost track (``None``
+    when none did) and ``n_lost`` counts them.
+
+    Returns
+    -------
+    dict
+    """
+    rows = list(per_seed.values()) if isinstance(per_seed, Mapping) else list(per_seed)
+    if not rows:
+        raise ValueError("aggregate_runs needs at least one run")
+    out: dict[str, Any] = {"n_seeds": len(rows)}
+    for key in ("tracked_fraction", "mean_joint_error_deg", "mean_tip_error_px", "fps"):
+        vals = [r[key] for r in rows if r.get(key) is not None and math.isfinite(r[key])]
+        out[key] = float(np.mean(vals)) if vals else None
+        out[f"{key}_std"] = float(np.std(vals)) if vals else None
+    lost = [r["lost_at_frame"] for r in rows if r.get("lost_at_frame") is not None]
+    out["lost_at_frame"] = float(np.mean(lost)) if lost else None
+    out["n_lost"] = len(lost)
+    out["n_particles"] = rows[0]["n_particles"]
+    out["n_frames"] = rows[0].get("n_frames")
+    return out

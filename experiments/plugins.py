@@ -1,0 +1,276 @@
+"""The built-in plug-ins an experiment file can name, and their typed parameters.
+
+Each built-in is a thin factory around a class of :mod:`smc` or :mod:`hand`: it turns the
+file's readable parameters (sigmas in degrees and pixels) into the matrices the class takes,
+for whichever state space the method uses. Sigmas given "in joint degrees" are pushed into a
+configuration space with :meth:`hand.state_space.StateSpace.joint_covariance_to_articulation`
+(for orthonormal PCA axes, ``s^2 I_20 -> s^2 I_k``).
+
+=========== ================ ==============================================================
+role        name             builds
+=========== ================ ==============================================================
+initial     around_start     Gaussian around the first frame's state (truth or given pose)
+prior       gaussian_ax      :class:`hand.priors.GaussianAXPrior` (random walk, A = I)
+prior       random_search    a Gaussian around the previous estimate, independent of the
+                             parent (the paper's random-search baseline as dynamics: with
+                             the bootstrap proposal its weights are the likelihood alone)
+proposal    bootstrap        :class:`smc.BootstrapProposal` (propose from the prior)
+proposal    manifold         :class:`hand.proposals.ManifoldProposal` (the paper's sampler)
+proposal    random_search    :class:`hand.proposals.RandomSearchProposal`
+likelihood  edge             :class:`hand.likelihoods.EdgeLikelihood`
+likelihood  silhouette       :class:`hand.likelihoods.SilhouetteLikelihood`
+likelihood  edge_silhouette  their weighted product (a sum in log space)
+resampler   multinomial, stratified, systematic, residual (:mod:`smc`)
+=========== ================ ==============================================================
+
+A plug-in with a ``set_center(mean)`` method receives the previous frame's weighted-mean
+state before each step (the random-search baselines use it).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "register_builtins",
+    "AroundStart",
+    "RandomSearchPrior",
+    "articulation_cov",
+    "pose_sigmas",
+]
+
+
+def articulation_cov(state_space: Any, sigma_deg: float) -> np.ndarray:
+    """``(k, k)`` articulation covariance equivalent to ``sigma_deg`` per joint."""
+    if not sigma_deg > 0:
+        raise ValueError(f"sigma_deg must be positive, got {sigma_deg}")
+    joint = np.eye(state_space.n_joints) * float(sigma_deg) ** 2
+    return state_space.joint_covariance_to_articulation(joint)
+
+
+def pose_sigmas(
+    state_space: Any, translation_px: float, rotation_rad: float, log_scale: float
+) -> np.ndarray | None:
+    """Per-column pose sigmas for the state space's pose (``None`` when it has no pose)."""
+    sig = {"translation": [translation_px] * 2, "similarity": [translation_px] * 2
+           + [rotation_rad, log_scale]}.get(state_space.pose)  # fmt: skip
+    if sig is None:
+        return None
+    s = np.asarray(sig, dtype=float)
+    if not np.all(s > 0):
+        raise ValueError(f"pose sigmas must be positive, got {s.tolist()}")
+    return s
+
+
+def _pose_cov(state_space: Any, t: float, r: float, ls: float) -> np.ndarray | None:
+    s = pose_sigmas(state_space, t, r, ls)
+    return None if s is None else np.diag(s**2)
+
+
+def _state_cov(state_space: Any, sigma_deg: float, t: float, r: float, ls: float) -> np.ndarray:
+    p = state_space.pose_dim
+    cov = np.zeros((state_space.dim, state_space.dim))
+    cov[p:, p:] = articulation_cov(state_space, sigma_deg)
+    pc = _pose_cov(state_space, t, r, ls)
+    if pc is not None:
+        cov[:p, :p] = pc
+    return cov
+
+
+class AroundStart:
+    """Initial particles: a Gaussian around the state of the first frame.
+
+    Parameters
+    ----------
+    state_space
+        Injected: the method's state space.
+    initial_state
+        Injected: ``(D,)`` state of the first frame (ground truth, or the given pose).
+    sigma_deg
+        Articulation spread, degrees per joint (pushed into configuration space).
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        Global-pose spread.
+    """
+
+    def __init__(
+        self,
+        state_space: Any,
+        initial_state: Any,
+        sigma_deg: float = 2.0,
+        sigma_translation_px: float = 2.0,
+        sigma_rotation_rad: float = 0.02,
+        sigma_log_scale: float = 0.01,
+    ) -> None:
+        self.mean = np.asarray(initial_state, dtype=float).reshape(-1)
+        if self.mean.shape != (state_space.dim,):
+            raise ValueError(
+                f"initial_state must be ({state_space.dim},), got {self.mean.shape}"
+            )
+        cov = _state_cov(
+            state_space, sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        )
+        w, v = np.linalg.eigh(cov)
+        self._sqrt = v * np.sqrt(np.clip(w, 0.0, None))  # cov = S S^T, PSD allowed
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Draw ``n`` initial states ``(n, D)``."""
+        z = rng.standard_normal((int(n), self.mean.shape[0]))
+        return self.mean + z @ self._sqrt.T
+
+
+class RandomSearchPrior:
+    """The random-search baseline as dynamics: ``p(x_t | x_{t-1}) = N(x_t; c, Sigma)``.
+
+    ``c`` is the previous estimate (set by the runner through :meth:`set_center`; the
+    parents' mean otherwise) and the same for every parent. Paired with the bootstrap
+    proposal, ``p / q = 1`` and each hypothesis is weighted by its likelihood alone, as in
+    the paper's baseline. Wraps :class:`hand.proposals.RandomSearchProposal`.
+
+    Parameters
+    ----------
+    state_space
+        Injected: the method's state space.
+    joint_sigma
+        Degrees per joint (the paper: 5), pushed into configuration space.
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        Global-pose spread of the hypotheses.
+    """
+
+    def __init__(
+        self,
+        state_space: Any,
+        joint_sigma: float = 5.0,
+        sigma_translation_px: float = 3.0,
+        sigma_rotation_rad: float = 0.02,
+        sigma_log_scale: float = 0.01,
+    ) -> None:
+        from hand.proposals import RandomSearchProposal
+
+        ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+        self._q = RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
+
+    def set_center(self, center: np.ndarray | None) -> None:
+        """Centre the next hypotheses on ``center`` (the previous weighted mean)."""
+        self._q.set_center(center)
+
+    def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One hypothesis per parent, all from the same Gaussian."""
+        return self._q.propose(states, None, rng, None)
+
+    def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Pairwise ``(M, N)`` (equal columns)."""
+        return self._q.log_density(new, old, None, None)
+
+    def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Paired ``(N,)``."""
+        return self._q.log_density_paired(new, old, None, None)
+
+
+# ---------------------------------------------------------------------------- factories
+def _gaussian_ax(
+    state_space: Any,
+    sigma_deg: float = 3.0,
+    articulation_sigma: list[float] | None = None,
+    sigma_translation_px: float = 2.0,
+    sigma_rotation_rad: float = 0.02,
+    sigma_log_scale: float = 0.01,
+) -> Any:
+    """The paper's dynamics N(A X, Sigma_2), A = I (a random walk).
+
+    ``sigma_deg`` is the per-joint spread in degrees; ``articulation_sigma`` (state units, one
+    per articulation column) replaces it when given.
+    """
+    from hand.priors import GaussianAXPrior
+
+    if articulation_sigma is not None:
+        cov = np.diag(np.asarray(articulation_sigma, dtype=float) ** 2)
+    else:
+        cov = articulation_cov(state_space, sigma_deg)
+    pc = _pose_cov(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+    return GaussianAXPrior(state_space, cov, pose_cov=pc)
+
+
+def _manifold(
+    state_space: Any,
+    motion_model: Any,
+    sigma: float = 0.1,
+    sigma_deg: float = 3.0,
+    sigma_translation_px: float = 2.0,
+    sigma_rotation_rad: float = 0.02,
+    sigma_log_scale: float = 0.01,
+    defensive_fraction: float = 0.05,
+    defensive_sigma_deg: float | None = None,
+    basis_tolerance: float = 0.05,
+) -> Any:
+    """The paper's manifold sampler: s' ~ N(s, sigma^2) along the nearest manifold, then
+    N(A X~, Sigma_1) with Sigma_1 from ``sigma_deg``; a ``defensive_fraction`` of random-walk
+    children with ``defensive_sigma_deg`` (default ``sigma_deg``)."""
+    from hand.proposals import ManifoldProposal
+
+    cov = articulation_cov(state_space, sigma_deg)
+    dcov = None if defensive_sigma_deg is None else articulation_cov(state_space, defensive_sigma_deg)
+    return ManifoldProposal.from_model(
+        motion_model,
+        state_space,
+        sigma,
+        cov,
+        pose_cov=_pose_cov(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale),
+        defensive_fraction=defensive_fraction,
+        defensive_cov=dcov,
+        basis_tolerance=basis_tolerance,
+    )
+
+
+def _random_search_proposal(
+    state_space: Any,
+    joint_sigma: float = 5.0,
+    sigma_translation_px: float = 3.0,
+    sigma_rotation_rad: float = 0.02,
+    sigma_log_scale: float = 0.01,
+) -> Any:
+    """Hypotheses from N(previous estimate, joint_sigma^2 per joint) (the paper's baseline)."""
+    from hand.proposals import RandomSearchProposal
+
+    ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+    return RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
+
+
+def _bootstrap() -> Any:
+    """Propose from the prior (CONDENSATION)."""
+    import smc
+
+    return smc.BootstrapProposal()
+
+
+def _resampler(cls_name: str) -> Any:
+    def make() -> Any:
+        import smc
+
+        return getattr(smc, cls_name)()
+
+    make.__doc__ = f"smc.{cls_name}"
+    return make
+
+
+def register_builtins(registry: Any) -> None:
+    """Register the built-in plug-ins in ``registry`` (names already taken are kept)."""
+
+    def add(role: str, name: str, factory: Any) -> None:
+        if name not in registry._entries[role]:
+            registry.register(role, name, factory)
+
+    add("initial", "around_start", AroundStart)
+    add("prior", "gaussian_ax", _gaussian_ax)
+    add("prior", "random_search", RandomSearchPrior)
+    add("proposal", "bootstrap", _bootstrap)
+    add("proposal", "manifold", _manifold)
+    add("proposal", "random_search", _random_search_proposal)
+    for name, cls in (
+        ("multinomial", "MultinomialResampler"),
+        ("stratified", "StratifiedResampler"),
+        ("systematic", "SystematicResampler"),
+        ("residual", "ResidualResampler"),
+    ):
+        add("resampler", name, _resampler(cls))

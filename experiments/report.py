@@ -1,0 +1,318 @@
+"""Summaries, tables and plots of runs and sweeps.
+
+``summary.json`` holds, per method, the :data:`experiments.metrics.SUMMARY_KEYS` per seed and
+aggregated over seeds; ``report.md`` holds the table; plots show the fingertip error and the
+ESS per frame of every method, and (in sweeps over N) the tracked fraction against N.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.io import atomic_path, atomic_write_text, write_json
+from experiments.metrics import aggregate_runs
+
+__all__ = [
+    "method_summaries",
+    "format_table",
+    "write_run_report",
+    "plot_per_frame",
+    "write_sweep_report",
+    "plot_tracked_vs_n",
+    "rank_methods",
+]
+
+
+def _fmt(v: Any, spec: str = ".2f", pct: bool = False) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if pct:
+        return f"{100.0 * v:.1f} %"
+    return format(v, spec) if isinstance(v, int | float) else str(v)
+
+
+def method_summaries(payloads: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """``{method: {"per_seed": {seed: summary}, "aggregate": {...}, ...}}`` from run payloads.
+
+    Failed runs appear under ``"failed"`` with their error; they are left out of the
+    aggregate.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for p in payloads:
+        m = out.setdefault(p["method"], {"per_seed": {}, "failed": {}})
+        if p.get("status") == "ok":
+            m["per_seed"][str(p["seed"])] = p["summary"]
+            m.setdefault("state_space", p.get("state_space"))
+            m.setdefault("weighting", p.get("weighting"))
+        else:
+            m["failed"][str(p["seed"])] = p.get("error")
+    for m in out.values():
+        m["aggregate"] = aggregate_runs(m["per_seed"]) if m["per_seed"] else None
+        if not m["failed"]:
+            del m["failed"]
+    return out
+
+
+def rank_methods(summaries: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Methods from best to worst: higher tracked fraction, then lower fingertip error."""
+
+    def score(name: str) -> tuple[float, float]:
+        agg = summaries[name].get("aggregate") or {}
+        tf = agg.get("tracked_fraction")
+        err = agg.get("mean_tip_error_px")
+        return (-(tf if tf is not None else -1.0), err if err is not None else math.inf)
+
+    return sorted(summaries, key=score)
+
+
+_COLUMNS = (
+    ("method", "method"),
+    ("space", "state space"),
+    ("N", "N"),
+    ("tracked", "tracked"),
+    ("lost", "lost at frame"),
+    ("joint", "joint err (deg)"),
+    ("tip", "tip err (px)"),
+    ("fps", "fps"),
+    ("seeds", "seeds (lost)"),
+)
+
+
+def format_table(
+    summaries: Mapping[str, Mapping[str, Any]], extra: Mapping[str, Mapping[str, Any]] | None = None
+) -> str:
+    """A Markdown table of aggregated method summaries (mean +- std over seeds)."""
+    header = "| " + " | ".join(h for _, h in _COLUMNS) + " |"
+    rule = "|" + "|".join("---" for _ in _COLUMNS) + "|"
+    lines = [header, rule]
+    for name, m in summaries.items():
+        a = m.get("aggregate")
+        if a is None:
+            err = next(iter((m.get("failed") or {"?": "failed"}).values()))
+            lines.append(f"| {name} | failed: {str(err)[:60]} |" + " |" * (len(_COLUMNS) - 2))
+            continue
+
+        def pm(key: str, spec: str = ".2f", a: Mapping[str, Any] = a) -> str:
+            v, s = a.get(key), a.get(f"{key}_std")
+            if v is None:
+                return "-"
+            return _fmt(v, spec) + (f" ± {_fmt(s, spec)}" if s and a["n_seeds"] > 1 else "")
+
+        tracked = a.get("tracked_fraction")
+        tstd = a.get("tracked_fraction_std")
+        tracked_txt = _fmt(tracked, pct=True) + (
+            f" ± {100 * tstd:.1f}" if tstd and a["n_seeds"] > 1 else ""
+        )
+        row = [
+            name,
+            str(m.get("state_space") or "-"),
+            str(a.get("n_particles")),
+            tracked_txt,
+            _fmt(a.get("lost_at_frame"), ".0f"),
+            pm("mean_joint_error_deg"),
+            pm("mean_tip_error_px"),
+            pm("fps", ".1f"),
+            f"{a['n_seeds']} ({a['n_lost']})",
+        ]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _savefig(fig: Any, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=110, bbox_inches="tight")
+
+
+def plot_per_frame(
+    payloads: Sequence[Mapping[str, Any]], out_dir: Path, threshold_px: float | None
+) -> list[Path]:
+    """Fingertip error, joint error and ESS/N per frame, one line per method (mean over seeds).
+
+    Returns the written PNG paths.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    series: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
+    for p in payloads:
+        if p.get("status") != "ok" or "arrays" not in p:
+            continue
+        for k in ("tip_error", "joint_error", "ess_fraction"):
+            series[p["method"]][k].append(np.asarray(p["arrays"][k], dtype=float))
+    written = []
+    specs = (
+        ("tip_error", "fingertip error (px)", "error_vs_frame.png"),
+        ("joint_error", "joint-angle error (deg, RMS)", "joint_error_vs_frame.png"),
+        ("ess_fraction", "ESS / N", "ess_per_frame.png"),
+    )
+    for key, ylabel, fname in specs:
+        fig, ax = plt.subplots(figsize=(8, 3.6))
+        for method, d in series.items():
+            runs = d[key]
+            n = min(len(r) for r in runs)
+            mean = np.nanmean(np.stack([r[:n] for r in runs]), axis=0)
+            ax.plot(np.arange(n), mean, label=method, lw=1.2)
+        if key == "tip_error" and threshold_px is not None:
+            ax.axhline(threshold_px, color="k", ls="--", lw=0.8, label="lost threshold")
+        if key == "ess_fraction":
+            ax.set_yscale("log")
+        ax.set_xlabel("frame")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, ncol=2)
+        path = out_dir / fname
+        _savefig(fig, path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def write_run_report(
+    out_dir: Path,
+    payloads: Sequence[Mapping[str, Any]],
+    config_info: Mapping[str, Any],
+    plots: bool = True,
+    notes: Sequence[str] = (),
+) -> tuple[dict[str, Any], str]:
+    """Write ``summary.json`` and ``report.md`` (and the per-frame plots) of a run.
+
+    Returns
+    -------
+    (summary, table)
+        The summary written to ``summary.json`` and the Markdown table.
+    """
+    summaries = method_summaries(payloads)
+    seq = next((p.get("sequence") for p in payloads if p.get("status") == "ok"), None) or {}
+    summary = {**config_info, "sequence": seq, "methods": summaries}
+    write_json(out_dir / "summary.json", summary)
+    table = format_table(summaries)
+    images = []
+    if plots and any(p.get("status") == "ok" for p in payloads):
+        images = plot_per_frame(payloads, out_dir, seq.get("threshold_px"))
+    lines = [f"# {config_info.get('experiment', 'experiment')}", ""]
+    if config_info.get("description"):
+        lines += [str(config_info["description"]).strip(), ""]
+    if seq:
+        lines += [
+            f"Sequence: {seq.get('name')} ({seq.get('n_frames')} frames, "
+            f"source {seq.get('source')}); lost = >= {seq.get('lost_run')} consecutive frames "
+            f"with fingertip error > {_fmt(seq.get('threshold_px'), '.1f')} px "
+            f"({_fmt(seq.get('lost_fraction'), pct=True)} of the hand length "
+            f"{_fmt(seq.get('hand_length_px'), '.0f')} px).",
+            "",
+        ]
+    lines += [table, ""]
+    lines += [f"- {n}" for n in notes]
+    if notes:
+        lines.append("")
+    for img in images:
+        lines.append(f"![{img.stem}]({img.name})")
+    for gif in sorted(out_dir.glob("overlay_*.gif")):
+        lines.append(f"![{gif.stem}]({gif.name})")
+    lines.append("")
+    lines.append("Reproduce: `handsmc run config.yaml` in this folder.")
+    atomic_write_text(out_dir / "report.md", "\n".join(lines) + "\n")
+    return summary, table
+
+
+def plot_tracked_vs_n(rows: Sequence[Mapping[str, Any]], path: Path) -> Path | None:
+    """Tracked fraction (mean over seeds and sequences, with std bars) against N per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_method: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        if r.get("status") == "ok" and r.get("tracked_fraction") is not None:
+            by_method[r["method"]][int(r["n_particles"])].append(float(r["tracked_fraction"]))
+    if not any(len(v) > 1 for v in by_method.values()):
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, d in by_method.items():
+        ns = sorted(d)
+        mean = [np.mean(d[n]) for n in ns]
+        std = [np.std(d[n]) for n in ns]
+        ax.errorbar(ns, mean, yerr=std, marker="o", capsize=3, label=method)
+    ax.set_xscale("log")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("number of particles N")
+    ax.set_ylabel("tracked fraction")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _savefig(fig, path)
+    plt.close(fig)
+    return path
+
+
+def _sweep_rows(specs: Sequence[Any], payloads: Sequence[Mapping[str, Any]]) -> list[dict]:
+    rows = []
+    for s, p in zip(specs, payloads, strict=True):
+        row: dict[str, Any] = {"key": s.key, "method": s.method, "seed": s.seed}
+        row.update({f"grid.{k}": v for k, v in s.point.items()})
+        row["status"] = p.get("status")
+        summ = p.get("summary") or {}
+        row["n_particles"] = summ.get("n_particles", s.config["methods"][0]["n_particles"])
+        for k in ("tracked_fraction", "lost_at_frame", "mean_joint_error_deg",
+                  "mean_tip_error_px", "fps", "n_frames"):  # fmt: skip
+            row[k] = summ.get(k)
+        row["sequence"] = (p.get("sequence") or {}).get("name")
+        row["error"] = p.get("error", "")
+        rows.append(row)
+    return rows
+
+
+def write_sweep_report(
+    out_dir: Path, specs: Sequence[Any], payloads: Sequence[Mapping[str, Any]], config: Any
+) -> dict[str, Any]:
+    """Write ``results.csv``, ``summary.json`` and ``report.md`` of a sweep folder.
+
+    The table aggregates over seeds (and sequences) per method and N; failed runs are listed
+    with their errors.
+    """
+    rows = _sweep_rows(specs, payloads)
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
+    atomic_write_text(out_dir / "results.csv", buf.getvalue())
+
+    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for r, p in zip(rows, payloads, strict=True):
+        groups[f"{r['method']} (N={r['n_particles']})"].append(p)
+    summaries = {}
+    for label, ps in groups.items():
+        s = method_summaries([{**p, "method": label} for p in ps])[label]
+        summaries[label] = s
+    failed = [r for r in rows if r["status"] != "ok"]
+    summary = {
+        "experiment": config.name,
+        "runs": len(rows),
+        "failed": len(failed),
+        "groups": summaries,
+    }
+    write_json(out_dir / "summary.json", summary)
+    curve = plot_tracked_vs_n(rows, out_dir / "tracked_vs_n.png")
+    lines = [f"# sweep: {config.name}", "", f"{len(rows)} runs, {len(failed)} failed.", ""]
+    lines.append(format_table(summaries))
+    if curve is not None:
+        lines += ["", f"![tracked fraction vs N]({curve.name})"]
+    if failed:
+        lines += ["", "## failed runs", ""]
+        lines += [f"- `{r['key']}` {r['method']} seed={r['seed']}: {r['error']}" for r in failed]
+    atomic_write_text(out_dir / "report.md", "\n".join(lines) + "\n")
+    return summary

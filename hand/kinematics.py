@@ -1,0 +1,398 @@
+"""Forward kinematics and orthographic projection of an articulated cardboard model.
+
+:class:`ArticulatedModel` compiles an :class:`~hand.spec.ArticulatedSpec` into arrays and
+projects N poses at once (a loop over links and joints, never over poses). The camera looks
+along the model frame's ``-w`` axis (orthographic): a link of length ``L`` whose cumulative
+flexion towards the camera is ``phi`` projects to length ``L cos(phi)``, shows its back face
+when ``cos(phi) < 0`` and its tip is ``L sin(phi)`` nearer the camera than its base.
+
+Global pose per sample: ``[tx, ty]`` (pixels; where the model origin lands in the image) or
+``[tx, ty, rotation, scale]`` (rotation in radians, counter-clockwise as seen in the image;
+scale multiplies every length and the depth).
+
+Examples
+--------
+>>> from hand.spec import ArticulatedSpec, JointSpec, LinkSpec
+>>> spec = ArticulatedSpec(name="stick", links=[LinkSpec(
+...     name="a", length=40, width_base=10,
+...     joints=[JointSpec(name="flex", axis=(0, -1, 0), limits=(0, 180))])])
+>>> model = ArticulatedModel(spec)
+>>> proj = model.project(np.array([[0.0], [60.0]]), np.array([100.0, 100.0]))
+>>> np.round(proj.base[:, 0, 1] - proj.tip[:, 0, 1], 6).tolist()  # projected lengths
+[40.0, 20.0]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hand.spec import ArticulatedSpec
+
+__all__ = ["ArticulatedModel", "Projection"]
+
+
+@dataclass(frozen=True)
+class Projection:
+    """The projected model for N poses (image coordinates: x right, y down, pixels).
+
+    Attributes
+    ----------
+    quads : ndarray, shape (N, L, 4, 2)
+        Corners of every link's patch, ordered base-left, base-right, tip-right, tip-left
+        ("left" = the link's ``+v`` side); edges 0-3 and 1-2 are the two laterals.
+    front : ndarray of bool, shape (N, L)
+        True where the patch's front face (its ``+w`` side) faces the camera.
+    depth : ndarray, shape (N, L)
+        Depth of each patch's centre; LARGER = NEARER the camera. The nearer patch owns a
+        pixel; ties go to the later link in ``link_names`` (children over parents).
+    base, tip : ndarray, shape (N, L, 2)
+        Image points of each link's axis ends (``base`` is where its joints sit).
+    facing : ndarray, shape (N, L)
+        Cosine between the patch normal and the viewing direction (negative: back face).
+    link_names : tuple of str
+        The L link names, in the order of the link axis.
+    end_effectors : tuple of str
+        Link names whose tips are the end effectors (e.g. fingertips).
+    """
+
+    quads: np.ndarray
+    front: np.ndarray
+    depth: np.ndarray
+    base: np.ndarray
+    tip: np.ndarray
+    facing: np.ndarray
+    link_names: tuple[str, ...]
+    end_effectors: tuple[str, ...] = ()
+
+    @property
+    def n_poses(self) -> int:
+        """Number of poses N."""
+        return self.quads.shape[0]
+
+    def link_index(self, name: str) -> int:
+        """Position of link ``name`` on the link axis; ``KeyError`` if unknown."""
+        try:
+            return self.link_names.index(name)
+        except ValueError:
+            raise KeyError(f"unknown link {name!r}; links: {', '.join(self.link_names)}") from None
+
+    @property
+    def end_effector_tips(self) -> np.ndarray:
+        """Tips of the end-effector links, shape (N, E, 2), in ``end_effectors`` order."""
+        idx = [self.link_index(n) for n in self.end_effectors]
+        return self.tip[:, idx]
+
+    def take(self, indices: np.ndarray | slice) -> Projection:
+        """The projection restricted to some poses (an index array or a slice)."""
+        return Projection(
+            quads=self.quads[indices],
+            front=self.front[indices],
+            depth=self.depth[indices],
+            base=self.base[indices],
+            tip=self.tip[indices],
+            facing=self.facing[indices],
+            link_names=self.link_names,
+            end_effectors=self.end_effectors,
+        )
+
+
+@dataclass(frozen=True)
+class _Joint:
+    column: int
+    axis: np.ndarray  # unit (3,)
+    K: np.ndarray  # cross-product matrix of axis
+    K2: np.ndarray  # K @ K
+
+
+@dataclass(frozen=True)
+class _Link:
+    name: str
+    parent: int  # index into the compiled link list, -1 for a root
+    offset: np.ndarray  # (3,) base position in the parent frame
+    rest: np.ndarray  # (3, 3) in-plane rest rotation
+    rest_angle: float  # degrees
+    length: float
+    half_base: float
+    half_tip: float
+    joints: tuple[_Joint, ...]
+
+
+def _cross_matrix(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _rot_w(deg: float) -> np.ndarray:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class ArticulatedModel:
+    """An articulated cardboard model compiled from a spec, projecting N poses at once.
+
+    Parameters
+    ----------
+    spec : ArticulatedSpec
+        The object. Nothing in this class depends on what the object is.
+
+    Attributes
+    ----------
+    spec : ArticulatedSpec
+    joint_names : tuple of str
+        Column order of joint-angle arrays (J columns).
+    link_names : tuple of str
+        Link order of every per-link output (L links, parents before children).
+    end_effectors : tuple of str
+        End-effector link names.
+    lower, upper : ndarray, shape (J,)
+        Joint limits in degrees.
+    parents : ndarray of int, shape (L,)
+        Index of each link's parent in ``link_names`` (-1 for roots).
+    """
+
+    def __init__(self, spec: ArticulatedSpec) -> None:
+        if not isinstance(spec, ArticulatedSpec):
+            raise TypeError(f"spec must be an ArticulatedSpec, got {type(spec).__name__}")
+        self.spec = spec
+        self.joint_names: tuple[str, ...] = spec.joint_names
+        self.link_names: tuple[str, ...] = spec.link_names
+        self.end_effectors: tuple[str, ...] = tuple(spec.end_effectors)
+        limits = spec.joint_limits()
+        self.lower = np.array([limits[j][0] for j in self.joint_names], dtype=float)
+        self.upper = np.array([limits[j][1] for j in self.joint_names], dtype=float)
+        col = {j: i for i, j in enumerate(self.joint_names)}
+        index = {n: i for i, n in enumerate(self.link_names)}
+        links = []
+        for name in self.link_names:
+            ls = spec.link(name)
+            if ls.offset is not None:
+                off = np.array([ls.offset[0], ls.offset[1], 0.0])
+            elif ls.parent is not None:
+                off = np.array([spec.link(ls.parent).length, 0.0, 0.0])
+            else:
+                off = np.zeros(3)
+            joints = []
+            for js in ls.joints:
+                a = np.asarray(js.axis, dtype=float)
+                a = a / np.linalg.norm(a)
+                K = _cross_matrix(a)
+                joints.append(_Joint(col[js.name], a, K, K @ K))
+            links.append(
+                _Link(
+                    name=name,
+                    parent=-1 if ls.parent is None else index[ls.parent],
+                    offset=off,
+                    rest=_rot_w(ls.rest_angle),
+                    rest_angle=ls.rest_angle,
+                    length=float(ls.length),
+                    half_base=0.5 * float(ls.width_base),
+                    half_tip=0.5 * float(ls.tip_width),
+                    joints=tuple(joints),
+                )
+            )
+        self._links: tuple[_Link, ...] = tuple(links)
+        self.parents = np.array([lk.parent for lk in links], dtype=int)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n_joints(self) -> int:
+        """Number of joints J."""
+        return len(self.joint_names)
+
+    @property
+    def n_links(self) -> int:
+        """Number of links L."""
+        return len(self.link_names)
+
+    @property
+    def graph(self) -> nx.DiGraph:
+        """The kinematic tree as a ``networkx.DiGraph`` (see :attr:`ArticulatedSpec.graph`)."""
+        return self.spec.graph
+
+    def __repr__(self) -> str:
+        return f"ArticulatedModel({self.spec.name!r}, links={self.n_links}, joints={self.n_joints})"
+
+    # ------------------------------------------------------------------ limits
+    def _angles(self, joint_angles: np.ndarray) -> np.ndarray:
+        q = np.asarray(joint_angles, dtype=float)
+        if q.ndim == 1:
+            q = q[None, :]
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
+            raise ValueError(
+                f"joint_angles must have shape (N, {self.n_joints}) (columns {self.joint_names}),"
+                f" got {np.shape(joint_angles)}"
+            )
+        if not np.all(np.isfinite(q)):
+            raise ValueError("joint_angles contains NaN or infinite values")
+        return q
+
+    def clip(self, joint_angles: np.ndarray) -> np.ndarray:
+        """Joint angles clipped to the limits, shape (N, J)."""
+        return np.clip(self._angles(joint_angles), self.lower, self.upper)
+
+    def within_limits(self, joint_angles: np.ndarray) -> np.ndarray:
+        """Boolean (N,): True where every joint angle lies inside its limits."""
+        q = self._angles(joint_angles)
+        return np.all((q >= self.lower) & (q <= self.upper), axis=1)
+
+    def validate_limits(self, joint_angles: np.ndarray) -> None:
+        """Raise ``ValueError`` naming the first pose and joint outside the limits."""
+        q = self._angles(joint_angles)
+        bad = (q < self.lower) | (q > self.upper)
+        if bad.any():
+            n, j = np.argwhere(bad)[0]
+            raise ValueError(
+                f"joint_angles[{n}]: joint {self.joint_names[j]!r} = {q[n, j]:g} deg is outside "
+                f"its limits [{self.lower[j]:g}, {self.upper[j]:g}] ({int(bad.sum())} violations)"
+            )
+
+    # ------------------------------------------------------------------ projection
+    @staticmethod
+    def _pose(pose: np.ndarray, n: int) -> tuple[np.ndarray, ...]:
+        p = np.asarray(pose, dtype=float)
+        if p.ndim == 1:
+            p = np.broadcast_to(p, (n, p.shape[0]))
+        if p.ndim != 2 or p.shape[1] not in (2, 4) or p.shape[0] != n:
+            raise ValueError(
+                f"pose must have shape (N, 2) [tx, ty] or (N, 4) [tx, ty, rotation_rad, scale] "
+                f"with N = {n} (or one row for all), got {np.shape(pose)}"
+            )
+        if not np.all(np.isfinite(p)):
+            raise ValueError("pose contains NaN or infinite values")
+        if p.shape[1] == 2:
+            return p[:, 0], p[:, 1], np.zeros(n), np.ones(n)
+        if np.any(p[:, 3] <= 0):
+            raise ValueError("pose column 3 (scale) must be > 0")
+        return p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+
+    def project(
+        self, joint_angles: np.ndarray, pose: np.ndarray, *, clip: bool = False
+    ) -> Projection:
+        """Project N poses.
+
+        Parameters
+        ----------
+        joint_angles : ndarray, shape (N, J)
+            Degrees, columns in :attr:`joint_names` order (a single ``(J,)`` row is N = 1).
+        pose : ndarray, shape (N, 2) or (N, 4)
+            ``[tx, ty]`` or ``[tx, ty, rotation_rad, scale]``; one row is used for all N.
+        clip : bool
+            Clip the joint angles to the limits first (otherwise they are used as given).
+
+        Returns
+        -------
+        Projection
+        """
+        q = self.clip(joint_angles) if clip else self._angles(joint_angles)
+        n = q.shape[0]
+        tx, ty, rot, scale = self._pose(pose, n)
+        th = np.radians(q)
+        sin_t, cos_t = np.sin(th), np.cos(th)
+        L = self.n_links
+        frames: list[np.ndarray] = [None] * L  # type: ignore[list-item]
+        bases: list[np.ndarray] = [None] * L  # type: ignore[list-item]
+        pts = np.empty((n, L, 6, 3))  # base, tip, 4 corners in model coordinates
+        for i, lk in enumerate(self._links):
+            if lk.parent < 0:
+                base = np.broadcast_to(lk.offset, (n, 3))
+                R = np.broadcast_to(lk.rest, (n, 3, 3))
+            else:
+                Rp = frames[lk.parent]
+                base = bases[lk.parent] + Rp @ lk.offset
+                R = Rp @ lk.rest
+            for jt in lk.joints:
+                # R @ (I + sin K + (1 - cos) K^2): Rodrigues, vectorised over poses.
+                s = sin_t[:, jt.column, None, None]
+                c = cos_t[:, jt.column, None, None]
+                R = R + s * (R @ jt.K) + (1.0 - c) * (R @ jt.K2)
+            frames[i] = R
+            bases[i] = base
+            u, v = R[:, :, 0], R[:, :, 1]
+            tip = base + lk.length * u
+            pts[:, i, 0] = base
+            pts[:, i, 1] = tip
+            pts[:, i, 2] = base + lk.half_base * v
+            pts[:, i, 3] = base - lk.half_base * v
+            pts[:, i, 4] = tip - lk.half_tip * v
+            pts[:, i, 5] = tip + lk.half_tip * v
+        facing = np.stack([frames[i][:, 2, 2] for i in range(L)], axis=1)
+        # model (u, v, w) -> image: x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
+        cr, sr = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
+        k = scale[:, None, None]
+        pu, pv = pts[..., 0], pts[..., 1]
+        x = tx[:, None, None] + k * (-sr * pu - cr * pv)
+        y = ty[:, None, None] + k * (-cr * pu + sr * pv)
+        img = np.stack([x, y], axis=-1)
+        depth = 0.5 * scale[:, None] * (pts[:, :, 0, 2] + pts[:, :, 1, 2])
+        return Projection(
+            quads=img[:, :, 2:6],
+            front=facing > 0,
+            depth=depth,
+            base=img[:, :, 0],
+            tip=img[:, :, 1],
+            facing=facing,
+            link_names=self.link_names,
+            end_effectors=self.end_effectors,
+        )
+
+    def project_reference(
+        self, joint_angles: np.ndarray, pose: np.ndarray, *, clip: bool = False
+    ) -> Projection:
+        """Straightforward per-pose implementation of :meth:`project` (for tests, benchmarks).
+
+        Loops over poses, links and joints in Python; rotations come from
+        ``scipy.spatial.transform.Rotation`` and the camera from an explicit 2-D rotation, so
+        it shares no arithmetic with the vectorised path.
+        """
+        q = self.clip(joint_angles) if clip else self._angles(joint_angles)
+        n, L = q.shape[0], self.n_links
+        tx, ty, rot, scale = self._pose(pose, n)
+        quads = np.empty((n, L, 4, 2))
+        base_img = np.empty((n, L, 2))
+        tip_img = np.empty((n, L, 2))
+        depth = np.empty((n, L))
+        facing = np.empty((n, L))
+        for p in range(n):
+            c, s = np.cos(rot[p]), np.sin(rot[p])
+            screen = np.array([[c, -s], [s, c]])  # counter-clockwise in a y-up screen
+
+            def to_image(point: np.ndarray, p: int = p, screen: np.ndarray = screen) -> np.ndarray:
+                right_up = screen @ np.array([-point[1], point[0]])  # (x right, y up)
+                return np.array([tx[p], ty[p]]) + scale[p] * np.array([right_up[0], -right_up[1]])
+
+            frames: dict[int, np.ndarray] = {}
+            origins: dict[int, np.ndarray] = {}
+            for i, lk in enumerate(self._links):
+                Rp = np.eye(3) if lk.parent < 0 else frames[lk.parent]
+                op = np.zeros(3) if lk.parent < 0 else origins[lk.parent]
+                origin = op + Rp @ lk.offset
+                R = Rp @ Rotation.from_euler("z", lk.rest_angle, degrees=True).as_matrix()
+                for jt in lk.joints:
+                    R = R @ Rotation.from_rotvec(jt.axis * np.radians(q[p, jt.column])).as_matrix()
+                frames[i], origins[i] = R, origin
+                tip = origin + lk.length * R[:, 0]
+                v = R[:, 1]
+                corners = [
+                    origin + lk.half_base * v,
+                    origin - lk.half_base * v,
+                    tip - lk.half_tip * v,
+                    tip + lk.half_tip * v,
+                ]
+                quads[p, i] = [to_image(cn) for cn in corners]
+                base_img[p, i] = to_image(origin)
+                tip_img[p, i] = to_image(tip)
+                depth[p, i] = scale[p] * (origin[2] + tip[2]) / 2
+                facing[p, i] = R[2, 2]
+        return Projection(
+            quads=quads,
+            front=facing > 0,
+            depth=depth,
+            base=base_img,
+            tip=tip_img,
+            facing=facing,
+            link_names=self.link_names,
+            end_effectors=self.end_effectors,
+        )

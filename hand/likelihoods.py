@@ -1,0 +1,605 @@
+"""Edge and silhouette likelihoods of projected cardboard models, for N hypotheses at once.
+
+Shared geometry
+---------------
+Every likelihood maps states through its :class:`~hand.state_space.StateSpace` to joint angles
+and a global pose, projects them with the :class:`~hand.kinematics.ArticulatedModel`, and
+reasons about patches (quads). A point of link ``l`` is *covered* by link ``l'`` of the same
+hypothesis when it lies strictly inside the quad of ``l'`` and ``l'`` owns the pixel by the
+renderer's rule: ``l'`` is nearer (larger depth), or as near and later in ``link_names``.
+Candidate pairs are pre-filtered by bounding boxes, so the cost grows with the number of
+overlapping patch pairs, not with ``L^2``.
+
+Edge term (:class:`EdgeLikelihood`)
+-----------------------------------
+``K`` sample points on each lateral (quad edges 0-3 and 1-2) at fractions ``(k + 0.5) / K``;
+a point falls in pixel ``(floor(x + 0.5), floor(y + 0.5))``. The lateral's normal direction
+is quantised to ``n_orient`` orientations (mod 180 degrees; the window is symmetric). Along
+orientation ``theta_o`` the search line is the digital line through the pixel, one pixel per
+step along the dominant axis (:func:`line_taps`); a pixel at offset ``(dx, dy)`` lies at
+``z = dx cos(theta_o) + dy sin(theta_o)`` along the normal and is searched when ``|z| <=
+window``. With ``C = 1 / (sqrt(2 pi) sigma_e q lambda)``::
+
+    log p_k = log(1 + C * sum_{edge pixels m on the line} exp(-z_m^2 / (2 sigma_e^2)))
+
+Covered points, points outside the image and points of laterals shorter than
+``min_length`` pixels contribute ``log 1 = 0``. For every observation the table
+``log p`` of every pixel and orientation is computed once (shifted sums of the edge map, one
+per tap) and memoised in ``observation.cache``, so a sample point costs one gather.
+
+Silhouette term (:class:`SilhouetteLikelihood`)
+-----------------------------------------------
+The model's area ``A_M`` is the area of the union of its patches inside the image, by
+quadrature: a ``grid = (n_u, n_v)`` midpoint grid in each patch's bilinear parameters,
+each point weighted by its area element, counted only where no other patch covers it (every
+point of the union is counted once, by the patch that owns it) and it lies in the image.
+``mode="area"`` is the paper's ``log p_a = -(A_I - A_M)^2 / (2 sigma_a^2)`` with ``A_I`` the
+observed silhouette's pixel count; ``mode="overlap"`` uses the symmetric difference
+``D = A_M + A_I - 2 A_{M and I}`` (the silhouette at each counted point read from the
+silhouette smoothed by ``blur`` pixels): ``log p = -D^2 / (2 sigma_a^2)``.
+
+:class:`CombinedLikelihood` sums weighted terms in log space and projects only once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+from hand.state_space import StateSpace
+
+__all__ = [
+    "ProjectedStates",
+    "EdgeLikelihood",
+    "SilhouetteLikelihood",
+    "CombinedLikelihood",
+    "line_taps",
+]
+
+_LATERALS = ((0, 3), (1, 2))  # quad corner pairs (start, end) of the two laterals
+
+
+# ---------------------------------------------------------------------------------- geometry
+def line_taps(angle: float, window: float, sigma: float) -> tuple[np.ndarray, ...]:
+    """Pixel offsets of the digital search line along ``angle`` and their Gaussian weights.
+
+    One pixel per step along the dominant axis: for ``|cos| >= |sin|`` the offsets are
+    ``(i, floor(i tan + 0.5))``, else ``(floor(i cot + 0.5), i)``; kept where the signed
+    distance along the normal ``z = dx cos + dy sin`` satisfies ``|z| <= window``.
+
+    Returns
+    -------
+    dx, dy, weight
+        ``(T,)`` int offsets and ``exp(-z^2 / (2 sigma^2))``.
+    """
+    c, s = math.cos(angle), math.sin(angle)
+    reach = int(math.ceil(window * math.sqrt(2.0))) + 1
+    dx, dy, w = [], [], []
+    for i in range(-reach, reach + 1):
+        if abs(c) >= abs(s):
+            ox, oy = i, math.floor(i * s / c + 0.5)
+        else:
+            ox, oy = math.floor(i * c / s + 0.5), i
+        z = ox * c + oy * s
+        if abs(z) <= window:
+            dx.append(ox)
+            dy.append(oy)
+            w.append(math.exp(-(z * z) / (2.0 * sigma * sigma)))
+    return np.array(dx, dtype=np.int64), np.array(dy, dtype=np.int64), np.array(w)
+
+
+def _owner_mask(depth: np.ndarray) -> np.ndarray:
+    """``(N, L, L)``: ``[n, l, l2]`` is True where link ``l2`` owns pixels over link ``l``."""
+    d, d2 = depth[:, :, None], depth[:, None, :]
+    idx = np.arange(depth.shape[1])
+    later = idx[None, None, :] > idx[None, :, None]
+    return (d2 > d) | ((d2 == d) & later)
+
+
+def _inside_quads(points: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """Strictly inside a convex quad: ``points (P, S, 2)``, ``quads (P, 4, 2)`` -> ``(P, S)``."""
+    px, py = points[..., 0], points[..., 1]
+    pos = np.ones(px.shape, dtype=bool)
+    neg = np.ones(px.shape, dtype=bool)
+    for c in range(4):
+        q0, q1 = quads[:, c], quads[:, (c + 1) % 4]
+        ex, ey = (q1[:, 0] - q0[:, 0])[:, None], (q1[:, 1] - q0[:, 1])[:, None]
+        cross = ex * (py - q0[:, 1, None]) - ey * (px - q0[:, 0, None])
+        pos &= cross > 0
+        neg &= cross < 0
+    return pos | neg
+
+
+def _inside_quad_scalar(x: float, y: float, quad: np.ndarray) -> bool:
+    """Per-point version of :func:`_inside_quads` (same arithmetic), for the references."""
+    pos = neg = True
+    for c in range(4):
+        q0, q1 = quad[c], quad[(c + 1) % 4]
+        cross = (q1[0] - q0[0]) * (y - q0[1]) - (q1[1] - q0[1]) * (x - q0[0])
+        pos = pos and cross > 0
+        neg = neg and cross < 0
+    return pos or neg
+
+
+def _owns(depth: np.ndarray, l: int, l2: int) -> bool:
+    return bool(depth[l2] > depth[l] or (depth[l2] == depth[l] and l2 > l))
+
+
+@dataclass
+class ProjectedStates:
+    """Projected hypotheses plus lazily computed shared geometry.
+
+    Attributes
+    ----------
+    projection
+        The :class:`hand.kinematics.Projection` of the N states.
+    cache
+        Per-batch memo (e.g. the covering pairs), shared by the likelihood terms.
+    """
+
+    projection: Any
+    cache: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of hypotheses N."""
+        return int(self.projection.quads.shape[0])
+
+    def covering_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(n, l, l2)`` index arrays: link ``l2`` owns pixels over ``l`` and their boxes meet."""
+        if "pairs" not in self.cache:
+            q = self.projection.quads
+            lo, hi = q.min(axis=2), q.max(axis=2)  # (N, L, 2)
+            meet = np.all(
+                (lo[:, :, None, :] <= hi[:, None, :, :]) & (lo[:, None, :, :] <= hi[:, :, None, :]),
+                axis=-1,
+            )
+            mask = meet & _owner_mask(self.projection.depth)
+            self.cache["pairs"] = np.nonzero(mask)
+        return self.cache["pairs"]
+
+    def covered(self, points: np.ndarray) -> np.ndarray:
+        """Which of ``points (N, L, S, 2)`` (S points per link) a covering patch hides."""
+        n, l, l2 = self.covering_pairs()
+        out = np.zeros(points.shape[:3], dtype=bool)
+        if n.size:
+            hit = _inside_quads(points[n, l], self.projection.quads[n, l2])  # (P, S)
+            pair, s = np.nonzero(hit)
+            out[n[pair], l[pair], s] = True
+        return out
+
+
+class _ProjectedLikelihood:
+    """Common plumbing: states -> joint angles and pose -> projection."""
+
+    def __init__(self, model: Any, state_space: StateSpace, clip_joints: bool) -> None:
+        if not isinstance(state_space, StateSpace):
+            raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
+        if not hasattr(model, "project") or not hasattr(model, "joint_names"):
+            raise TypeError("model must be an ArticulatedModel (with project and joint_names)")
+        if tuple(model.joint_names) != state_space.joint_names:
+            raise ValueError(
+                "state_space.joint_names must equal model.joint_names "
+                f"({state_space.joint_names} vs {tuple(model.joint_names)})"
+            )
+        if state_space.pose == "none":
+            raise ValueError("a likelihood needs a state space with a global pose")
+        self.model = model
+        self.state_space = state_space
+        self.clip_joints = bool(clip_joints)
+
+    def project(self, states: np.ndarray) -> ProjectedStates:
+        """Project ``(N, D)`` states once, for one or several likelihood terms."""
+        theta, pose = self.state_space.to_render(states)
+        return ProjectedStates(self.model.project(theta, pose, clip=self.clip_joints))
+
+    def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``log p(z | states[n])`` for every hypothesis: ``(N, D) -> (N,)``."""
+        return self.log_likelihood_projected(self.project(states), observation)
+
+    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """The same from already projected states."""
+        raise NotImplementedError
+
+    def _projection_reference(self, states: np.ndarray) -> Any:
+        theta, pose = self.state_space.to_render(states)
+        return self.model.project(theta, pose, clip=self.clip_joints)
+
+
+def _image_field(observation: Any, name: str) -> np.ndarray:
+    a = getattr(observation, name, None)
+    if a is None:
+        raise TypeError(f"observation must have a {name!r} field (an hand Observation)")
+    a = np.asarray(a)
+    if a.ndim != 2:
+        raise ValueError(f"observation.{name} must be a 2-D (H, W) image, got shape {a.shape}")
+    return a
+
+
+def _obs_cache(observation: Any) -> dict:
+    cache = getattr(observation, "cache", None)
+    return cache if isinstance(cache, dict) else {}
+
+
+# ---------------------------------------------------------------------------------- edges
+class EdgeLikelihood(_ProjectedLikelihood):
+    """The paper's edge term with occlusion, for all hypotheses at once.
+
+    Implements :class:`smc.Likelihood`. See the module docstring for the exact definition.
+
+    Parameters
+    ----------
+    model
+        The :class:`hand.ArticulatedModel`.
+    state_space
+        How states map to (joint angles, pose).
+    n_samples
+        ``K``: sample points per lateral.
+    window
+        Half-length (pixels) of the edge search along the normal.
+    sigma_e
+        Edge localisation noise (pixels).
+    detection
+        ``q``: probability that the true edge is detected.
+    clutter
+        ``lambda``: clutter edge density (per pixel along the normal).
+    n_orient
+        Number of normal orientations in [0, 180) degrees.
+    min_length
+        Laterals shorter than this (pixels) are not sampled.
+    links
+        Names of the links whose laterals are sampled (default: all).
+    clip_joints
+        Clip joint angles to the model's limits before projecting.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        state_space: StateSpace,
+        *,
+        n_samples: int = 8,
+        window: float = 8.0,
+        sigma_e: float = 2.0,
+        detection: float = 0.8,
+        clutter: float = 0.1,
+        n_orient: int = 16,
+        min_length: float = 1.0,
+        links: Sequence[str] | None = None,
+        clip_joints: bool = False,
+    ) -> None:
+        super().__init__(model, state_space, clip_joints)
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+        if int(n_orient) < 1:
+            raise ValueError(f"n_orient must be >= 1, got {n_orient}")
+        for name, v in (("window", window), ("sigma_e", sigma_e), ("clutter", clutter)):
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v}")
+        if not 0 < detection <= 1:
+            raise ValueError(f"detection must be in (0, 1], got {detection}")
+        if not min_length >= 0:
+            raise ValueError(f"min_length must be >= 0, got {min_length}")
+        self.n_samples = int(n_samples)
+        self.window = float(window)
+        self.sigma_e = float(sigma_e)
+        self.detection = float(detection)
+        self.clutter = float(clutter)
+        self.n_orient = int(n_orient)
+        self.min_length = float(min_length)
+        names = tuple(model.link_names)
+        if links is None:
+            self.links = np.arange(len(names))
+        else:
+            unknown = [n for n in links if n not in names]
+            if unknown:
+                raise KeyError(f"unknown links {unknown}; the model's links: {names}")
+            self.links = np.array(sorted(names.index(n) for n in links), dtype=np.int64)
+        self.gain = 1.0 / (math.sqrt(2.0 * math.pi) * self.sigma_e * self.detection * self.clutter)
+        self._fractions = (np.arange(self.n_samples) + 0.5) / self.n_samples
+        self._taps = [
+            line_taps(o * math.pi / self.n_orient, self.window, self.sigma_e)
+            for o in range(self.n_orient)
+        ]
+
+    @property
+    def _cache_key(self) -> tuple:
+        return ("EdgeLikelihood.table", self.window, self.sigma_e, self.gain, self.n_orient)
+
+    def table(self, observation: Any) -> np.ndarray:
+        """``(n_orient, H, W)`` of ``log p_k`` for a point in each pixel, memoised per frame."""
+        cache = _obs_cache(observation)
+        key = self._cache_key
+        if key in cache:
+            return cache[key]
+        edges = _image_field(observation, "edges").astype(bool)
+        h, w = edges.shape
+        pad = int(math.ceil(self.window * math.sqrt(2.0))) + 1
+        e = np.zeros((h + 2 * pad, w + 2 * pad))
+        e[pad : pad + h, pad : pad + w] = edges
+        out = np.empty((self.n_orient, h, w))
+        for o, (dx, dy, wt) in enumerate(self._taps):
+            acc = out[o]
+            acc[:] = 0.0
+            for ox, oy, g in zip(dx.tolist(), dy.tolist(), wt.tolist(), strict=True):
+                acc += g * e[pad + oy : pad + oy + h, pad + ox : pad + ox + w]
+        np.log1p(self.gain * out, out=out)
+        cache[key] = out
+        return out
+
+    def sample_points(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sample points, orientation index and usable flag of the laterals.
+
+        ``quads (N, L, 4, 2)`` -> points ``(N, L, 2K, 2)``, orientation ``(N, L, 2)``,
+        ``long_enough (N, L, 2)``.
+        """
+        a = quads[:, :, [s for s, _ in _LATERALS]]  # (N, L, 2, 2)
+        b = quads[:, :, [t for _, t in _LATERALS]]
+        vec = b - a
+        pts = a[:, :, :, None, :] + self._fractions[:, None] * vec[:, :, :, None, :]
+        n, l = quads.shape[:2]
+        angle = np.arctan2(vec[..., 0], -vec[..., 1])  # normal of (dx, dy) is (-dy, dx)
+        orient = np.floor(angle / (math.pi / self.n_orient) + 0.5).astype(np.int64) % self.n_orient
+        long_enough = np.hypot(vec[..., 0], vec[..., 1]) >= self.min_length
+        return pts.reshape(n, l, 2 * self.n_samples, 2), orient, long_enough
+
+    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """Edge log likelihood ``(N,)`` of projected hypotheses."""
+        table = self.table(observation)
+        _, h, w = table.shape
+        pts, orient, ok = self.sample_points(batch.projection.quads)
+        covered = batch.covered(pts)[:, self.links]
+        pts, orient, ok = pts[:, self.links], orient[:, self.links], ok[:, self.links]
+        k = self.n_samples
+        px = np.floor(pts[..., 0] + 0.5).astype(np.int64)
+        py = np.floor(pts[..., 1] + 0.5).astype(np.int64)
+        o = np.repeat(orient, k, axis=2)
+        valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~covered & np.repeat(ok, k, axis=2)
+        flat = (o * h + np.clip(py, 0, h - 1)) * w + np.clip(px, 0, w - 1)
+        vals = table.ravel()[flat]
+        return np.where(valid, vals, 0.0).sum(axis=(1, 2))
+
+    def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
+
+        Loops over hypotheses, links, laterals and points; searches the edge map pixel by
+        pixel along each point's line; shares no table, gather or pair filter with
+        :meth:`log_likelihood`, only the definition (:func:`line_taps`, the rounding rules).
+        """
+        proj = self._projection_reference(states)
+        edges = _image_field(observation, "edges").astype(bool)
+        h, w = edges.shape
+        step = math.pi / self.n_orient
+        out = np.zeros(proj.quads.shape[0])
+        for n in range(proj.quads.shape[0]):
+            quads, depth = proj.quads[n], proj.depth[n]
+            total = 0.0
+            for l in self.links.tolist():
+                for a_i, b_i in _LATERALS:
+                    ax, ay = float(quads[l, a_i, 0]), float(quads[l, a_i, 1])
+                    vx, vy = float(quads[l, b_i, 0]) - ax, float(quads[l, b_i, 1]) - ay
+                    if math.hypot(vx, vy) < self.min_length:
+                        continue
+                    o = int(math.floor(math.atan2(vx, -vy) / step + 0.5)) % self.n_orient
+                    dx, dy, wt = self._taps[o]
+                    for f in self._fractions.tolist():
+                        x, y = ax + f * vx, ay + f * vy
+                        px, py = math.floor(x + 0.5), math.floor(y + 0.5)
+                        if not (0 <= px < w and 0 <= py < h):
+                            continue
+                        if any(
+                            _owns(depth, l, l2) and _inside_quad_scalar(x, y, quads[l2])
+                            for l2 in range(quads.shape[0])
+                            if l2 != l
+                        ):
+                            continue
+                        s = 0.0
+                        for ox, oy, g in zip(dx.tolist(), dy.tolist(), wt.tolist(), strict=True):
+                            qx, qy = px + ox, py + oy
+                            if 0 <= qx < w and 0 <= qy < h and edges[qy, qx]:
+                                s += g
+                        total += math.log1p(self.gain * s)
+            out[n] = total
+        return out
+
+
+# ---------------------------------------------------------------------------------- silhouette
+class SilhouetteLikelihood(_ProjectedLikelihood):
+    """The paper's area term (``mode="area"``) or a symmetric-difference term (``"overlap"``).
+
+    Implements :class:`smc.Likelihood`. See the module docstring for the exact definition.
+
+    Parameters
+    ----------
+    model
+        The :class:`hand.ArticulatedModel`.
+    state_space
+        How states map to (joint angles, pose).
+    sigma_a
+        Standard deviation (pixels^2) of the area (or symmetric-difference) discrepancy.
+    mode
+        ``"area"`` or ``"overlap"``.
+    grid
+        ``(n_u, n_v)`` quadrature points per patch along and across the link.
+    blur
+        Gaussian smoothing (pixels) of the silhouette read at the quadrature points
+        (``"overlap"`` only; 0 reads it raw).
+    clip_joints
+        Clip joint angles to the model's limits before projecting.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        state_space: StateSpace,
+        *,
+        sigma_a: float = 500.0,
+        mode: str = "area",
+        grid: tuple[int, int] = (5, 3),
+        blur: float = 1.5,
+        clip_joints: bool = False,
+    ) -> None:
+        super().__init__(model, state_space, clip_joints)
+        if mode not in ("area", "overlap"):
+            raise ValueError(f"mode must be 'area' or 'overlap', got {mode!r}")
+        if not (math.isfinite(sigma_a) and sigma_a > 0):
+            raise ValueError(f"sigma_a must be positive, got {sigma_a}")
+        nu, nv = (int(g) for g in grid)
+        if nu < 1 or nv < 1:
+            raise ValueError(f"grid must be two positive integers, got {grid}")
+        if not blur >= 0:
+            raise ValueError(f"blur must be >= 0, got {blur}")
+        self.sigma_a = float(sigma_a)
+        self.mode = mode
+        self.grid = (nu, nv)
+        self.blur = float(blur)
+        u = (np.arange(nu) + 0.5) / nu
+        v = (np.arange(nv) + 0.5) / nv
+        uu, vv = np.meshgrid(u, v, indexing="ij")
+        self._u, self._v = uu.ravel(), vv.ravel()  # (G,)
+
+    def quadrature(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Quadrature points ``(N, L, G, 2)`` and area weights ``(N, L, G)`` of every patch.
+
+        Bilinear map ``P(u, v) = (1-u)((1-v) c0 + v c1) + u((1-v) c3 + v c2)`` (u along the
+        link, v from the left to the right lateral); weight ``|det dP/d(u, v)| / G``.
+        """
+        c0, c1, c2, c3 = (quads[:, :, i, None, :] for i in range(4))
+        u, v = self._u[:, None], self._v[:, None]
+        left = c0 + u * (c3 - c0)
+        right = c1 + u * (c2 - c1)
+        pts = left + v * (right - left)
+        du = (1 - v) * (c3 - c0) + v * (c2 - c1)
+        dv = right - left
+        det = np.abs(du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0])
+        return pts, det / self._u.size
+
+    def _silhouette(self, observation: Any) -> tuple[np.ndarray, float]:
+        cache = _obs_cache(observation)
+        key = ("SilhouetteLikelihood.silhouette", self.blur if self.mode == "overlap" else None)
+        if key not in cache:
+            sil = _image_field(observation, "silhouette").astype(bool)
+            img = sil.astype(float)
+            if self.mode == "overlap" and self.blur > 0:
+                img = gaussian_filter(img, self.blur, mode="constant")
+            cache[key] = (img, float(sil.sum()))
+        return cache[key]
+
+    def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
+        img, _ = self._silhouette(observation)
+        h, w = img.shape
+        pts, wt = self.quadrature(batch.projection.quads)
+        px = np.floor(pts[..., 0] + 0.5).astype(np.int64)
+        py = np.floor(pts[..., 1] + 0.5).astype(np.int64)
+        keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.covered(pts)
+        wt = np.where(keep, wt, 0.0)
+        area = wt.sum(axis=(1, 2))
+        if self.mode == "area":
+            return area, np.zeros_like(area)
+        s = img[np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)]
+        return area, (wt * s).sum(axis=(1, 2))
+
+    def _score(self, area: np.ndarray, inter: np.ndarray, a_img: float) -> np.ndarray:
+        if self.mode == "area":
+            d = a_img - area
+        else:
+            d = area + a_img - 2.0 * inter
+        return -(d * d) / (2.0 * self.sigma_a**2)
+
+    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """Silhouette log likelihood ``(N,)`` of projected hypotheses."""
+        area, inter = self.areas(batch, observation)
+        return self._score(area, inter, self._silhouette(observation)[1])
+
+    def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """Per-hypothesis, per-point loop implementation of the same definition."""
+        proj = self._projection_reference(states)
+        img, a_img = self._silhouette(observation)
+        h, w = img.shape
+        out = np.zeros(proj.quads.shape[0])
+        pts_all, wt_all = self.quadrature(proj.quads)
+        for n in range(proj.quads.shape[0]):
+            quads, depth = proj.quads[n], proj.depth[n]
+            area = inter = 0.0
+            for l in range(quads.shape[0]):
+                for g in range(self._u.size):
+                    x, y = float(pts_all[n, l, g, 0]), float(pts_all[n, l, g, 1])
+                    px, py = math.floor(x + 0.5), math.floor(y + 0.5)
+                    if not (0 <= px < w and 0 <= py < h):
+                        continue
+                    if any(
+                        _owns(depth, l, l2) and _inside_quad_scalar(x, y, quads[l2])
+                        for l2 in range(quads.shape[0])
+                        if l2 != l
+                    ):
+                        continue
+                    area += wt_all[n, l, g]
+                    inter += wt_all[n, l, g] * img[py, px]
+            out[n] = self._score(np.array(area), np.array(inter), a_img)
+        return out
+
+
+# ---------------------------------------------------------------------------------- combined
+class CombinedLikelihood:
+    """Weighted sum of likelihood terms in log space, ``sum_i w_i log p_i``; one projection.
+
+    Implements :class:`smc.Likelihood`. All terms must share one model and state space.
+
+    Parameters
+    ----------
+    terms
+        ``(likelihood, weight)`` pairs (e.g. an :class:`EdgeLikelihood` and a
+        :class:`SilhouetteLikelihood`).
+    """
+
+    def __init__(self, terms: Sequence[tuple[_ProjectedLikelihood, float]]) -> None:
+        terms = list(terms)
+        if not terms:
+            raise ValueError("terms must hold at least one (likelihood, weight) pair")
+        for i, item in enumerate(terms):
+            if not (isinstance(item, tuple) and len(item) == 2):
+                raise TypeError(f"terms[{i}] must be a (likelihood, weight) pair")
+            lik, wgt = item
+            if not isinstance(lik, _ProjectedLikelihood):
+                raise TypeError(f"terms[{i}] must be an EdgeLikelihood or SilhouetteLikelihood")
+            if not math.isfinite(wgt):
+                raise ValueError(f"terms[{i}] weight must be finite, got {wgt}")
+        first = terms[0][0]
+        for i, (lik, _) in enumerate(terms[1:], start=1):
+            if lik.model is not first.model or lik.state_space is not first.state_space:
+                raise ValueError(f"terms[{i}] uses another model or state space than terms[0]")
+            if lik.clip_joints != first.clip_joints:
+                raise ValueError(f"terms[{i}] clip_joints differs from terms[0]")
+        self.terms = [(lik, float(w)) for lik, w in terms]
+
+    @property
+    def state_space(self) -> StateSpace:
+        """The shared state space."""
+        return self.terms[0][0].state_space
+
+    def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``sum_i w_i log p_i(z | states[n])``: ``(N, D) -> (N,)``."""
+        batch = self.terms[0][0].project(states)
+        return self.log_likelihood_projected(batch, observation)
+
+    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """The same from already projected states."""
+        total = np.zeros(batch.n)
+        for lik, w in self.terms:
+            if w:
+                total += w * lik.log_likelihood_projected(batch, observation)
+        return total
+
+    def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """Sum of the terms' per-hypothesis reference implementations."""
+        total = np.zeros(np.asarray(states).shape[0])
+        for lik, w in self.terms:
+            if w:
+                total += w * lik.log_likelihood_reference(states, observation)
+        return total

@@ -1,0 +1,93 @@
+"""Numerically stable log-space helpers (log-sum-exp, normalisation, effective sample size)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["log_sum_exp", "normalise_log_weights", "ess_from_log_weights"]
+
+
+def log_sum_exp(a: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """``log(sum(exp(a)))`` without overflow, along ``axis`` (all elements if ``None``).
+
+    Entries equal to ``-inf`` contribute nothing; a slice whose entries are all ``-inf``
+    gives ``-inf`` (not NaN).
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Log values.
+    axis : int, optional
+        Axis to reduce; ``None`` reduces everything and returns a float.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The reduced log-sum-exp.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(float(log_sum_exp(np.log([1.0, 2.0, 3.0]))), 12) == round(float(np.log(6.0)), 12)
+    True
+    """
+    a = np.asarray(a, dtype=np.float64)
+    if axis is None:
+        if a.size == 0:
+            return float("-inf")
+        m = float(np.max(a))
+        if not np.isfinite(m):
+            return m  # all -inf gives -inf; +inf and NaN propagate
+        return m + float(np.log(np.sum(np.exp(a - m))))
+    m = np.max(a, axis=axis, keepdims=True)
+    safe = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        out = np.log(np.sum(np.exp(a - safe), axis=axis, keepdims=True)) + safe
+    return np.squeeze(out, axis=axis)
+
+
+def normalise_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, float]:
+    """Shift log weights so that their exponentials sum to one.
+
+    Parameters
+    ----------
+    log_weights : numpy.ndarray
+        ``(N,)`` unnormalised log weights, at least one finite.
+
+    Returns
+    -------
+    normalised : numpy.ndarray
+        ``(N,)`` log weights with ``log_sum_exp(normalised) == 0`` (to rounding).
+    log_total : float
+        ``log_sum_exp(log_weights)``, the log of the normalising constant.
+    """
+    total = log_sum_exp(log_weights)
+    return log_weights - total, float(total)
+
+
+def ess_from_log_weights(log_weights: np.ndarray) -> float:
+    """Effective sample size ``(sum w)^2 / sum w^2`` of (unnormalised) log weights.
+
+    Parameters
+    ----------
+    log_weights : numpy.ndarray
+        ``(N,)`` log weights; need not be normalised.
+
+    Returns
+    -------
+    float
+        A value in ``[1, N]`` (``0.0`` when every weight is zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ess_from_log_weights(np.zeros(10))
+    10.0
+    """
+    lw = np.asarray(log_weights, dtype=np.float64)
+    m = float(np.max(lw)) if lw.size else float("-inf")
+    if not np.isfinite(m):
+        return 0.0
+    w = np.exp(lw - m)
+    s = float(np.sum(w))
+    return s * s / float(np.dot(w, w))
