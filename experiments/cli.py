@@ -119,7 +119,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = run_experiment(cfg, args.out, workers=args.workers, progress=not args.quiet)
     print(result.table, end="")
     print(f"results in {result.out_dir}")
+    _report_failures(result.failed)
     return 1 if result.failed else 0
+
+
+def _report_failures(failed: list[dict]) -> None:
+    for p in failed:
+        print(f"FAILED {p['method']} seed={p['seed']}: {p['error']}", file=sys.stderr)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -130,7 +136,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     workers = 2 if args.workers is None else args.workers
     result = run_experiment(cfg, args.out, workers=workers, progress=not args.quiet)
     print(result.table, end="")
-    print(f"report: {Path(result.out_dir) / 'report.md'}")
+    for note in result.notes:
+        print(f"note: {note}")
+    print(f"report: {Path(result.out_dir) / 'report.md'} ({result.wall_s:.0f} s)")
+    _report_failures(result.failed)
     return 1 if result.failed else 0
 
 
@@ -160,7 +169,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"{len(res.failed)} failed; results in {out}"
     )
     for p in res.failed:
-        print(f"FAILED {p['method']} seed={p['seed']} {p.get('point')}: {p['error']}")
+        print(f"FAILED {p['method']} seed={p['seed']} {p.get('point')}: {p['error']}",
+              file=sys.stderr)  # fmt: skip
     return 1 if res.failed else 0
 
 

@@ -24,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from experiments.errors import RegistryError
 from experiments.registry import Registry, default_registry
 
 __all__ = [
@@ -139,12 +140,16 @@ class RenderConfig(StrictModel):
     max_offset_px: float = Field(
         20.0, ge=0, description="the drift is kept within this distance of the start"
     )
-    clutter: float = Field(0.5, ge=0, description="background clutter strength (0 = plain)")
-    noise: float = Field(0.02, ge=0, description="sensor noise std, fraction of full range")
-    mismatch: float = Field(
-        0.0, ge=0, description="relative change of the rendering hand's proportions"
+    clutter: int = Field(
+        40, ge=0, description="clutter shapes on the background (0: a plain colour gradient)"
     )
-    seed: int = Field(0, ge=0, description="seed of drift, clutter and noise")
+    noise: float = Field(3.0, ge=0, description="sensor noise std, grey levels (0..255)")
+    blur: float = Field(0.0, ge=0, description="Gaussian blur before the noise, pixels")
+    mismatch: float = Field(
+        0.0, ge=0, lt=1, description="relative error of the rendered object's proportions"
+    )
+    supersample: int = Field(2, ge=1, description="anti-aliasing factor")
+    seed: int = Field(0, ge=0, description="seed of drift, background, mismatch and noise")
 
 
 class InitialPoseConfig(StrictModel):
@@ -199,7 +204,10 @@ class SequenceConfig(StrictModel):
 
 def _check_plugin(role: str, spec: PluginSpec, info: ValidationInfo) -> PluginSpec:
     registry: Registry = (info.context or {}).get("registry") or default_registry()
-    params = registry.validate_params(role, spec.name, spec.params)
+    try:
+        params = registry.validate_params(role, spec.name, spec.params)
+    except RegistryError as err:  # a KeyError: pydantic only collects ValueErrors
+        raise ValueError(str(err)) from None
     return PluginSpec(name=spec.name, params=params)
 
 
@@ -213,11 +221,17 @@ class MethodConfig(StrictModel):
     pose: Literal["translation", "similarity"] = Field(
         "translation", description="global pose in the state: 2-D translation, or + rotation/scale"
     )
-    initial: PluginSpec = Field(default_factory=lambda: PluginSpec(name="around_start"))
+    initial: PluginSpec = Field(
+        default_factory=lambda: PluginSpec(name="around_start"), validate_default=True
+    )
     prior: PluginSpec
-    proposal: PluginSpec = Field(default_factory=lambda: PluginSpec(name="bootstrap"))
+    proposal: PluginSpec = Field(
+        default_factory=lambda: PluginSpec(name="bootstrap"), validate_default=True
+    )
     likelihood: PluginSpec
-    resampler: PluginSpec = Field(default_factory=lambda: PluginSpec(name="systematic"))
+    resampler: PluginSpec = Field(
+        default_factory=lambda: PluginSpec(name="systematic"), validate_default=True
+    )
     weighting: Literal["standard", "marginal"] = "standard"
     n_particles: int = Field(ge=1)
     ess_threshold: float = Field(

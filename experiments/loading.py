@@ -109,36 +109,41 @@ def _step_into(node: Any, part: str, path: str, create: bool) -> list[tuple[Any,
     )
 
 
-def apply_overrides(data: dict[str, Any], overrides: Iterable[tuple[str, Any]]) -> dict[str, Any]:
+def apply_overrides(
+    data: dict[str, Any],
+    overrides: Iterable[tuple[str, Any]],
+    applied: list[tuple[Any, ...]] | None = None,
+) -> dict[str, Any]:
     """Apply ``(dotted_key, value)`` overrides to a raw config mapping (a modified copy).
 
     Path parts address mapping keys, list indices, list entries by their ``name`` (``methods.
     manifold_is.n_particles``) or every entry (``*``). A plug-in given by bare name is expanded
-    to ``{name, params}`` when an override descends into it.
+    to ``{name, params}`` when an override descends into it. ``applied``, when given, receives
+    the concrete location (keys and list indices) of every value set.
     """
     out = copy.deepcopy(data)
     for key, value in overrides:
         parts = key.split(".")
-        frontier: list[tuple[Any, Any]] = [(None, None)]
-        nodes: list[Any] = [out]
+        nodes: list[tuple[Any, tuple[Any, ...]]] = [(out, ())]
         for depth, part in enumerate(parts):
             last = depth == len(parts) - 1
-            nxt: list[tuple[Any, Any]] = []
-            for node in nodes:
-                nxt.extend(_step_into(node, part, key, create=True))
+            nxt: list[tuple[Any, Any, tuple[Any, ...]]] = []
+            for node, loc in nodes:
+                nxt.extend((c, k, (*loc, k)) for c, k in _step_into(node, part, key, create=True))
             if last:
-                frontier = nxt
+                for cont, k, loc in nxt:
+                    cont[k] = copy.deepcopy(value)
+                    if applied is not None:
+                        applied.append(loc)
                 break
             nodes = []
-            for cont, k in nxt:
+            for cont, k, loc in nxt:
                 child = cont[k]
                 if isinstance(child, str) and parts[depth + 1] in ("name", "params"):
                     child = cont[k] = {"name": child, "params": {}}  # plug-in shorthand
                 elif child is None:
                     child = cont[k] = {}
-                nodes.append(child)
-        for cont, k in frontier:
-            cont[k] = copy.deepcopy(value)
+                nodes.append((child, loc))
     return out
 
 
@@ -205,7 +210,7 @@ def _line_of(node: yaml.Node | None, loc: Sequence[Any]) -> int | None:
 
 
 def _problems(
-    err: ValidationError, source: str, root: yaml.Node | None, overridden: Sequence[str]
+    err: ValidationError, source: str, root: yaml.Node | None, overridden: Sequence[tuple]
 ) -> list[tuple[str, str, int | None]]:
     rows = []
     for e in err.errors():
@@ -224,14 +229,15 @@ def _problems(
             if not isinstance(got, dict | list) or len(repr(got)) < 60:
                 msg = f"{msg} (got {got!r})"
         path = _loc_text(loc)
-        if any(path == o or path.startswith(o + ".") or o.startswith(path) for o in overridden):
+        n = min(len(loc), 1 << 30)
+        if any(tuple(loc[: len(o)]) == o or tuple(o[:n]) == tuple(loc) for o in overridden):
             msg += " [from --set]"
         rows.append((path, msg, _line_of(root, loc)))
     return rows
 
 
 def _raise_config_error(
-    err: ValidationError, source: str, root: yaml.Node | None, overridden: Sequence[str]
+    err: ValidationError, source: str, root: yaml.Node | None, overridden: Sequence[tuple]
 ) -> typing.NoReturn:
     rows = _problems(err, source, root, overridden)
     lines = [f"invalid experiment config {source}:"]
@@ -286,12 +292,13 @@ def config_from_dict(
             source=source,
         )
     pairs = [parse_override(o) if isinstance(o, str) else tuple(o) for o in overrides]
-    raw = apply_overrides(dict(data), pairs)
+    applied: list[tuple[Any, ...]] = []
+    raw = apply_overrides(dict(data), pairs, applied)
     ctx = {"registry": registry, "base_dir": base_dir}
     try:
         return ExperimentConfig.model_validate(raw, context=ctx)
     except ValidationError as err:
-        _raise_config_error(err, source, _root, [k for k, _ in pairs])
+        _raise_config_error(err, source, _root, applied)
     except RegistryError as err:  # raised outside a field validator (e.g. a bad entry point)
         raise ConfigError(f"invalid experiment config {source}: {err}", source=source) from err
 

@@ -244,6 +244,50 @@ def _bootstrap() -> Any:
     return smc.BootstrapProposal()
 
 
+def _likelihood_params() -> tuple[type, type]:
+    """Strict parameter models of the edge and silhouette terms, from their signatures."""
+    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
+
+    from experiments.registry import _params_model_from_signature
+
+    edge, _ = _params_model_from_signature(EdgeLikelihood, "EdgeParams")
+    sil, _ = _params_model_from_signature(SilhouetteLikelihood, "SilhouetteParams")
+    return edge, sil
+
+
+def _edge_silhouette_entry() -> tuple[Any, type]:
+    """The combined likelihood's factory and its params model (nested, strict)."""
+    from pydantic import BaseModel, ConfigDict, Field
+
+    edge_model, sil_model = _likelihood_params()
+
+    class EdgeSilhouetteParams(BaseModel):
+        """Parameters of the combined edge + silhouette likelihood."""
+
+        model_config = ConfigDict(extra="forbid")
+        edge: edge_model = Field(default_factory=edge_model)  # type: ignore[valid-type]
+        silhouette: sil_model = Field(default_factory=sil_model)  # type: ignore[valid-type]
+        edge_weight: float = 1.0
+        silhouette_weight: float = 1.0
+
+    def edge_silhouette(
+        model: Any,
+        state_space: Any,
+        edge: Any,
+        silhouette: Any,
+        edge_weight: float,
+        silhouette_weight: float,
+    ) -> Any:
+        """The paper's p(Z|X) = p_a * prod_k p_k: edge and silhouette terms, weighted in log space."""
+        from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+
+        e = EdgeLikelihood(model, state_space, **edge.model_dump())
+        s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
+        return CombinedLikelihood([(e, edge_weight), (s, silhouette_weight)])
+
+    return edge_silhouette, EdgeSilhouetteParams
+
+
 def _resampler(cls_name: str) -> Any:
     def make() -> Any:
         import smc
@@ -267,6 +311,14 @@ def register_builtins(registry: Any) -> None:
     add("proposal", "bootstrap", _bootstrap)
     add("proposal", "manifold", _manifold)
     add("proposal", "random_search", _random_search_proposal)
+    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
+
+    add("likelihood", "edge", EdgeLikelihood)
+    add("likelihood", "silhouette", SilhouetteLikelihood)
+    if "edge_silhouette" not in registry._entries["likelihood"]:
+        factory, params = _edge_silhouette_entry()
+        registry.register("likelihood", "edge_silhouette", factory, params_model=params,
+                          inject=("model", "state_space"))  # fmt: skip
     for name, cls in (
         ("multinomial", "MultinomialResampler"),
         ("stratified", "StratifiedResampler"),

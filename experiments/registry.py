@@ -56,6 +56,7 @@ ROLES: tuple[str, ...] = ("initial", "prior", "proposal", "likelihood", "resampl
 # Constructor arguments the runner supplies itself (never read from the experiment file).
 CONTEXT_NAMES: tuple[str, ...] = (
     "state_space",
+    "model",  # the articulated model (the name hand's likelihoods use)
     "articulated_model",
     "motion_model",
     "spec",
@@ -71,7 +72,12 @@ def _format_validation_error(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"]) or "(params)"
-        parts.append(f"{loc}: {e['msg']}")
+        if e["type"] == "extra_forbidden":
+            parts.append(f"unknown parameter {loc!r}")
+        elif e["type"] == "missing":
+            parts.append(f"{loc}: required")
+        else:
+            parts.append(f"{loc}: {e['msg']} (got {e.get('input')!r})")
     return "; ".join(parts)
 
 
@@ -291,10 +297,10 @@ class Registry:
             rows = []
             for name in self.names(role):
                 e = self._entries[role][name]
-                params = {
-                    k: (None if f.is_required() else f.default)
-                    for k, f in e.params_model.model_fields.items()
-                }
+                params = {}
+                for k, f in e.params_model.model_fields.items():
+                    v = None if f.is_required() else f.get_default(call_default_factory=True)
+                    params[k] = v.model_dump(mode="json") if isinstance(v, BaseModel) else v
                 rows.append({"name": name, "params": params, "doc": e.description})
             out[role] = rows
         return out

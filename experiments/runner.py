@@ -194,6 +194,7 @@ def build_filter(
     ctx = _LazyContext(
         {
             "state_space": space,
+            "model": model,
             "articulated_model": model,
             "spec": spec,
             "image_shape": sequence.image_shape,
@@ -217,7 +218,7 @@ def build_filter(
         n_particles=method.n_particles,
         weighting=method.weighting,
         ess_threshold=method.ess_threshold,
-        seed=np.random.default_rng(derive_seed(seed, method.name)),
+        seed=derive_seed(seed, method.name),
     )
     return pf, space, plugins
 
@@ -270,7 +271,7 @@ def run_single(
             for p in centred:
                 p.set_center(means[t - 1] if t > 0 else None)
             step = pf.step(sequence.observations[t])
-            means[t] = step.mean
+            means[t] = pf.particles.mean
             ess[t] = step.ess
             resampled[t] = bool(step.resampled)
             dlogz[t] = step.log_evidence_increment
@@ -282,15 +283,15 @@ def run_single(
     t_filter = time.perf_counter() - t1
 
     est_angles, est_pose = space.to_render(means)
+    joint_err = np.full(T, np.nan)
+    tip_err = np.full(T, np.nan)
     if sequence.truth_angles is not None:
         joint_err = joint_angle_error_deg(est_angles, sequence.truth_angles)
-        tip_err = fingertip_error_px(
-            fingertips(model, est_angles, est_pose),
-            fingertips(model, sequence.truth_angles, sequence.truth_pose),
-        )
-    else:
-        joint_err = np.full(T, np.nan)
-        tip_err = np.full(T, np.nan)
+        if sequence.truth_pose is not None:
+            tip_err = fingertip_error_px(
+                fingertips(model, est_angles, est_pose),
+                fingertips(model, sequence.truth_angles, sequence.truth_pose),
+            )
     hl_px = hand_length * sequence.scale
     m = config.metrics
     summary = summarise_run(

@@ -63,6 +63,11 @@ class Gaussian:
         self.cov = np.asarray(cov, dtype=float)
         self.dim = self.cov.shape[0]
         self.chol = np.linalg.cholesky(self.cov) if self.dim else np.zeros((0, 0))
+        # L^{-1} once: whitening is then one matrix product (solve_triangular on (dim, N)
+        # right-hand sides is orders of magnitude slower for the small dims used here).
+        self.chol_inv = (
+            solve_triangular(self.chol, np.eye(self.dim), lower=True) if self.dim else self.chol
+        )
         logdet = 2.0 * float(np.log(np.diag(self.chol)).sum()) if self.dim else 0.0
         self.log_norm = -0.5 * (self.dim * LOG_2PI + logdet)
 
@@ -70,7 +75,7 @@ class Gaussian:
         """``L^{-1} x`` row-wise for ``x (N, dim)``."""
         if self.dim == 0:
             return np.zeros((x.shape[0], 0))
-        return solve_triangular(self.chol, x.T, lower=True, check_finite=False).T
+        return x @ self.chol_inv.T
 
     def sample(self, mean: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One draw per row of ``mean (N, dim)``."""

@@ -54,12 +54,12 @@ MCP_POSITIONS: dict[str, tuple[float, float]] = {
     "little": (0.368, -0.402),
 }
 # Width at the base of each digit as a fraction of HB, tapering distally.
-_BASE_WIDTH = {"thumb": 0.23, "index": 0.21, "middle": 0.22, "ring": 0.205, "little": 0.19}
+_BASE_WIDTH = {"thumb": 0.25, "index": 0.21, "middle": 0.22, "ring": 0.205, "little": 0.19}
 _TAPER = 0.935  # width ratio tip / base of each phalanx
 # In-plane splay of each digit at rest (degrees, positive radially, i.e. towards the thumb),
 # and the thumb's proximal / distal rest bends back towards the fingers.
-_SPLAY = {"thumb": 38.0, "index": 4.0, "middle": 0.0, "ring": -4.0, "little": -9.0}
-_THUMB_BENDS = (-8.0, -6.0)
+_SPLAY = {"thumb": 30.0, "index": 4.0, "middle": 0.0, "ring": -4.0, "little": -9.0}
+_THUMB_BENDS = (-6.0, -4.0)
 
 
 def cardboard_hand(
@@ -185,20 +185,21 @@ HAND_POSES: dict[str, np.ndarray] = {
     "fist": _pose(
         {
             **_fingers(85.0, 100.0, 65.0, FINGERS[1:]),
-            "thumb_cmc_rot": 55.0,
-            "thumb_mcp": 45.0,
-            "thumb_ip": 50.0,
+            "thumb_cmc_rot": 50.0,
+            "thumb_mcp": 30.0,
+            "thumb_ip": 35.0,
         }
     ),
-    "pinch": _pose(
+    "pinch": _pose(  # thumb tip on the index tip (fitted numerically)
         {
-            "index_mcp": 45.0,
-            "index_pip": 55.0,
-            "index_dip": 35.0,
+            "index_mcp": 40.0,
+            "index_pip": 45.0,
+            "index_dip": 30.0,
             **_fingers(25.0, 30.0, 20.0, ("middle", "ring", "little")),
-            "thumb_cmc_rot": 45.0,
-            "thumb_mcp": 20.0,
-            "thumb_ip": 15.0,
+            "thumb_cmc_rot": 56.5,
+            "thumb_cmc_abd": 22.7,
+            "thumb_mcp": -4.6,
+            "thumb_ip": -9.3,
         }
     ),
     "spread": _pose(

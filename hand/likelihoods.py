@@ -93,6 +93,16 @@ def line_taps(angle: float, window: float, sigma: float) -> tuple[np.ndarray, ..
     return np.array(dx, dtype=np.int64), np.array(dy, dtype=np.int64), np.array(w)
 
 
+def _combine(quads: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear combinations of the corners: ``quads (N, L, 4, 2)``, ``weights (S, 4)`` ->
+    ``x, y`` each ``(N, L, S)`` (one matrix product per coordinate)."""
+    n, l = quads.shape[:2]
+    flat = quads.reshape(n * l, 4, 2)
+    x = np.ascontiguousarray(flat[:, :, 0]) @ weights.T
+    y = np.ascontiguousarray(flat[:, :, 1]) @ weights.T
+    return x.reshape(n, l, -1), y.reshape(n, l, -1)
+
+
 def _owner_mask(depth: np.ndarray) -> np.ndarray:
     """``(N, L, L)``: ``[n, l, l2]`` is True where link ``l2`` owns pixels over link ``l``."""
     d, d2 = depth[:, :, None], depth[:, None, :]
@@ -101,26 +111,24 @@ def _owner_mask(depth: np.ndarray) -> np.ndarray:
     return (d2 > d) | ((d2 == d) & later)
 
 
-def _inside_quads(points: np.ndarray, quads: np.ndarray) -> np.ndarray:
-    """Strictly inside a convex quad: ``points (P, S, 2)``, ``quads (P, 4, 2)`` -> ``(P, S)``."""
-    px, py = points[..., 0], points[..., 1]
-    pos = np.ones(px.shape, dtype=bool)
-    neg = np.ones(px.shape, dtype=bool)
-    for c in range(4):
-        q0, q1 = quads[:, c], quads[:, (c + 1) % 4]
-        ex, ey = (q1[:, 0] - q0[:, 0])[:, None], (q1[:, 1] - q0[:, 1])[:, None]
-        cross = ex * (py - q0[:, 1, None]) - ey * (px - q0[:, 0, None])
-        pos &= cross > 0
-        neg &= cross < 0
-    return pos | neg
+def _edge_lines(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Line coefficients of the 4 quad edges: ``cross = A x + B y + C``, each ``(..., 4)``.
+
+    ``cross`` is the z-component of ``(q1 - q0) x (p - q0)`` for the edge ``q0 -> q1``.
+    """
+    q0 = quads
+    q1 = np.roll(quads, -1, axis=-2)
+    ex, ey = q1[..., 0] - q0[..., 0], q1[..., 1] - q0[..., 1]
+    return -ey, ex, ey * q0[..., 0] - ex * q0[..., 1]
 
 
 def _inside_quad_scalar(x: float, y: float, quad: np.ndarray) -> bool:
-    """Per-point version of :func:`_inside_quads` (same arithmetic), for the references."""
+    """Per-point strict inside test of a convex quad, the arithmetic of :func:`_edge_lines`."""
     pos = neg = True
     for c in range(4):
         q0, q1 = quad[c], quad[(c + 1) % 4]
-        cross = (q1[0] - q0[0]) * (y - q0[1]) - (q1[1] - q0[1]) * (x - q0[0])
+        ex, ey = float(q1[0] - q0[0]), float(q1[1] - q0[1])
+        cross = -ey * x + ex * y + (ey * float(q0[0]) - ex * float(q0[1]))
         pos = pos and cross > 0
         neg = neg and cross < 0
     return pos or neg
@@ -144,34 +152,92 @@ class ProjectedStates:
 
     projection: Any
     cache: dict = field(default_factory=dict)
+    _points: dict = field(default_factory=dict, repr=False)
+    _hidden: dict = field(default_factory=dict, repr=False)
+
+    def add_points(self, key: Any, x: np.ndarray, y: np.ndarray) -> None:
+        """Register a point set ``x, y`` ``(N, L, S)`` whose coverage :meth:`hidden` reports.
+
+        Registering every term's points before asking lets one :meth:`covered` pass serve
+        them all (what :class:`CombinedLikelihood` does).
+        """
+        if key not in self._points:
+            self._points[key] = (x, y)
+
+    def hidden(self, key: Any) -> np.ndarray:
+        """Coverage ``(N, L, S)`` of the point set registered under ``key``."""
+        if key not in self._hidden:
+            todo = [k for k in self._points if k not in self._hidden]
+            if key not in todo:
+                raise KeyError(f"no point set registered under {key!r}")
+            xs = np.concatenate([self._points[k][0] for k in todo], axis=2)
+            ys = np.concatenate([self._points[k][1] for k in todo], axis=2)
+            cov = self.covered(xs, ys)
+            start = 0
+            for k in todo:
+                size = self._points[k][0].shape[2]
+                self._hidden[k] = cov[:, :, start : start + size]
+                start += size
+        return self._hidden[key]
 
     @property
     def n(self) -> int:
         """Number of hypotheses N."""
         return int(self.projection.quads.shape[0])
 
+    def _boxes(self) -> tuple[np.ndarray, ...]:
+        if "boxes" not in self.cache:
+            q = self.projection.quads
+            x, y = q[..., 0], q[..., 1]
+            self.cache["boxes"] = (x.min(2), x.max(2), y.min(2), y.max(2))
+        return self.cache["boxes"]
+
     def covering_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(n, l, l2)`` index arrays: link ``l2`` owns pixels over ``l`` and their boxes meet."""
         if "pairs" not in self.cache:
-            q = self.projection.quads
-            lo, hi = q.min(axis=2), q.max(axis=2)  # (N, L, 2)
-            meet = np.all(
-                (lo[:, :, None, :] <= hi[:, None, :, :]) & (lo[:, None, :, :] <= hi[:, :, None, :]),
-                axis=-1,
-            )
-            mask = meet & _owner_mask(self.projection.depth)
-            self.cache["pairs"] = np.nonzero(mask)
+            x0, x1, y0, y1 = self._boxes()
+            meet = (x0[:, :, None] <= x1[:, None, :]) & (x0[:, None, :] <= x1[:, :, None])
+            meet &= (y0[:, :, None] <= y1[:, None, :]) & (y0[:, None, :] <= y1[:, :, None])
+            meet &= _owner_mask(self.projection.depth)
+            self.cache["pairs"] = np.nonzero(meet)
         return self.cache["pairs"]
 
-    def covered(self, points: np.ndarray) -> np.ndarray:
-        """Which of ``points (N, L, S, 2)`` (S points per link) a covering patch hides."""
+    def covered(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Which points ``(x, y)``, each ``(N, L, S)`` (S points per link), a covering patch hides.
+
+        Two stages: the covering patch's bounding box (strict), then its four edges, both only
+        for the candidate (pair, point) combinations that survive.
+        """
         n, l, l2 = self.covering_pairs()
-        out = np.zeros(points.shape[:3], dtype=bool)
+        nl, sp = x.shape[0] * x.shape[1], x.shape[2]
+        out = np.zeros(nl * sp, dtype=bool)
         if n.size:
-            hit = _inside_quads(points[n, l], self.projection.quads[n, l2])  # (P, S)
-            pair, s = np.nonzero(hit)
-            out[n[pair], l[pair], s] = True
-        return out
+            n_links = x.shape[1]
+            own = n * n_links + l  # flat (pose, link) rows
+            cov = n * n_links + l2
+            x0, x1, y0, y1 = (b.reshape(nl)[cov, None] for b in self._boxes())
+            px = np.take(x.reshape(nl, sp), own, axis=0)  # (P, S)
+            py = np.take(y.reshape(nl, sp), own, axis=0)
+            cand = (px > x0) & (px < x1) & (py > y0) & (py < y1)
+            idx = np.flatnonzero(cand)
+            if idx.size:
+                pair = idx // sp
+                if "lines" not in self.cache:  # (4, N*L) each: one row per quad edge
+                    lines = _edge_lines(self.projection.quads)
+                    self.cache["lines"] = tuple(
+                        np.ascontiguousarray(c.reshape(nl, 4).T) for c in lines
+                    )
+                rows = cov[pair]
+                cx, cy = px.ravel()[idx], py.ravel()[idx]
+                pos = neg = None
+                for a, b, c in zip(*self.cache["lines"], strict=True):
+                    cross = a[rows] * cx + b[rows] * cy + c[rows]
+                    p_, n_ = cross > 0, cross < 0
+                    pos = p_ if pos is None else pos & p_
+                    neg = n_ if neg is None else neg & n_
+                inside = pos | neg
+                out[own[pair[inside]] * sp + idx[inside] % sp] = True
+        return out.reshape(x.shape)
 
 
 class _ProjectedLikelihood:
@@ -302,6 +368,12 @@ class EdgeLikelihood(_ProjectedLikelihood):
             self.links = np.array(sorted(names.index(n) for n in links), dtype=np.int64)
         self.gain = 1.0 / (math.sqrt(2.0 * math.pi) * self.sigma_e * self.detection * self.clutter)
         self._fractions = (np.arange(self.n_samples) + 0.5) / self.n_samples
+        # corner weights of the 2K sample points: (1 - f) start + f end on each lateral
+        wts = np.zeros((2, self.n_samples, 4))
+        for lat, (a, b) in enumerate(_LATERALS):
+            wts[lat, :, a] = 1.0 - self._fractions
+            wts[lat, :, b] = self._fractions
+        self._weights = wts.reshape(2 * self.n_samples, 4)
         self._taps = [
             line_taps(o * math.pi / self.n_orient, self.window, self.sigma_e)
             for o in range(self.n_orient)
@@ -332,37 +404,66 @@ class EdgeLikelihood(_ProjectedLikelihood):
         cache[key] = out
         return out
 
-    def sample_points(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sample_points(self, quads: np.ndarray) -> tuple[np.ndarray, ...]:
         """Sample points, orientation index and usable flag of the laterals.
 
-        ``quads (N, L, 4, 2)`` -> points ``(N, L, 2K, 2)``, orientation ``(N, L, 2)``,
-        ``long_enough (N, L, 2)``.
+        ``quads (N, L, 4, 2)`` -> ``x, y`` of the points ``(N, L, 2, K)`` (lateral 0-3 then
+        1-2, ``(1 - f) start + f end``), orientation index ``(N, L, 2)``, ``long_enough
+        (N, L, 2)``.
         """
-        a = quads[:, :, [s for s, _ in _LATERALS]]  # (N, L, 2, 2)
-        b = quads[:, :, [t for _, t in _LATERALS]]
-        vec = b - a
-        pts = a[:, :, :, None, :] + self._fractions[:, None] * vec[:, :, :, None, :]
         n, l = quads.shape[:2]
+        k = self.n_samples
+        x, y = _combine(quads, self._weights)
+        starts = quads[:, :, [a for a, _ in _LATERALS]]  # (N, L, 2, 2)
+        vec = quads[:, :, [b for _, b in _LATERALS]] - starts
         angle = np.arctan2(vec[..., 0], -vec[..., 1])  # normal of (dx, dy) is (-dy, dx)
         orient = np.floor(angle / (math.pi / self.n_orient) + 0.5).astype(np.int64) % self.n_orient
         long_enough = np.hypot(vec[..., 0], vec[..., 1]) >= self.min_length
-        return pts.reshape(n, l, 2 * self.n_samples, 2), orient, long_enough
+        return x.reshape(n, l, 2, k), y.reshape(n, l, 2, k), orient, long_enough
+
+    def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
+        key = ("edge_points", id(self))
+        if key not in batch.cache:
+            x, y, orient, ok = self.sample_points(batch.projection.quads)
+            n, l, _, k = x.shape
+            batch.add_points(("edge", id(self)), x.reshape(n, l, 2 * k), y.reshape(n, l, 2 * k))
+            batch.cache[key] = (x, y, orient, ok)
+        return batch.cache[key]
+
+    def register_points(self, batch: ProjectedStates) -> None:
+        """Register this term's sample points with ``batch`` (see ``ProjectedStates.hidden``)."""
+        self._points(batch)
+
+    def counted(
+        self, batch: ProjectedStates, image_shape: tuple[int, int]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Which sample points count and where they read the table.
+
+        Returns
+        -------
+        valid
+            ``(N, L_sel, 2, K)`` bool: inside the image, on a long-enough lateral, not
+            covered by a nearer patch (``L_sel`` = the sampled links).
+        flat
+            ``(N, L_sel, 2, K)`` int: flat index into :meth:`table` (clipped where invalid).
+        """
+        h, w = image_shape
+        x, y, orient, ok = self._points(batch)
+        hidden = batch.hidden(("edge", id(self)))
+        sel = self.links
+        x, y, orient, ok = x[:, sel], y[:, sel], orient[:, sel], ok[:, sel]
+        hidden = hidden[:, sel].reshape(x.shape)
+        px = np.floor(x + 0.5).astype(np.int64)
+        py = np.floor(y + 0.5).astype(np.int64)
+        valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~hidden & ok[..., None]
+        flat = (orient[..., None] * h + np.clip(py, 0, h - 1)) * w + np.clip(px, 0, w - 1)
+        return valid, flat
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Edge log likelihood ``(N,)`` of projected hypotheses."""
         table = self.table(observation)
-        _, h, w = table.shape
-        pts, orient, ok = self.sample_points(batch.projection.quads)
-        covered = batch.covered(pts)[:, self.links]
-        pts, orient, ok = pts[:, self.links], orient[:, self.links], ok[:, self.links]
-        k = self.n_samples
-        px = np.floor(pts[..., 0] + 0.5).astype(np.int64)
-        py = np.floor(pts[..., 1] + 0.5).astype(np.int64)
-        o = np.repeat(orient, k, axis=2)
-        valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~covered & np.repeat(ok, k, axis=2)
-        flat = (o * h + np.clip(py, 0, h - 1)) * w + np.clip(px, 0, w - 1)
-        vals = table.ravel()[flat]
-        return np.where(valid, vals, 0.0).sum(axis=(1, 2))
+        valid, flat = self.counted(batch, table.shape[1:])
+        return np.where(valid, table.ravel()[flat], 0.0).sum(axis=(1, 2, 3))
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
@@ -387,8 +488,9 @@ class EdgeLikelihood(_ProjectedLikelihood):
                         continue
                     o = int(math.floor(math.atan2(vx, -vy) / step + 0.5)) % self.n_orient
                     dx, dy, wt = self._taps[o]
+                    bx, by = float(quads[l, b_i, 0]), float(quads[l, b_i, 1])
                     for f in self._fractions.tolist():
-                        x, y = ax + f * vx, ay + f * vy
+                        x, y = (1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by
                         px, py = math.floor(x + 0.5), math.floor(y + 0.5)
                         if not (0 <= px < w and 0 <= py < h):
                             continue
@@ -461,23 +563,36 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         u = (np.arange(nu) + 0.5) / nu
         v = (np.arange(nv) + 0.5) / nv
         uu, vv = np.meshgrid(u, v, indexing="ij")
-        self._u, self._v = uu.ravel(), vv.ravel()  # (G,)
+        u, v = uu.ravel(), vv.ravel()  # (G,)
+        # corner weights (G, 4) of P(u, v) and of its two partial derivatives
+        self._w_point = np.stack([(1 - u) * (1 - v), (1 - u) * v, u * v, u * (1 - v)], axis=1)
+        self._w_du = np.stack([-(1 - v), -v, v, 1 - v], axis=1)
+        self._w_dv = np.stack([-(1 - u), 1 - u, u, -u], axis=1)
 
-    def quadrature(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Quadrature points ``(N, L, G, 2)`` and area weights ``(N, L, G)`` of every patch.
+    def quadrature(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Quadrature points ``x, y`` ``(N, L, G)`` and area weights ``(N, L, G)`` per patch.
 
         Bilinear map ``P(u, v) = (1-u)((1-v) c0 + v c1) + u((1-v) c3 + v c2)`` (u along the
         link, v from the left to the right lateral); weight ``|det dP/d(u, v)| / G``.
         """
-        c0, c1, c2, c3 = (quads[:, :, i, None, :] for i in range(4))
-        u, v = self._u[:, None], self._v[:, None]
-        left = c0 + u * (c3 - c0)
-        right = c1 + u * (c2 - c1)
-        pts = left + v * (right - left)
-        du = (1 - v) * (c3 - c0) + v * (c2 - c1)
-        dv = right - left
-        det = np.abs(du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0])
-        return pts, det / self._u.size
+        x, y = _combine(quads, self._w_point)
+        dux, duy = _combine(quads, self._w_du)
+        dvx, dvy = _combine(quads, self._w_dv)
+        det = np.abs(dux * dvy - duy * dvx)
+        det *= 1.0 / self._w_point.shape[0]
+        return x, y, det
+
+    def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
+        key = ("area_points", id(self))
+        if key not in batch.cache:
+            x, y, wt = self.quadrature(batch.projection.quads)
+            batch.add_points(("area", id(self)), x, y)
+            batch.cache[key] = (x, y, wt)
+        return batch.cache[key]
+
+    def register_points(self, batch: ProjectedStates) -> None:
+        """Register this term's quadrature points with ``batch``."""
+        self._points(batch)
 
     def _silhouette(self, observation: Any) -> tuple[np.ndarray, float]:
         cache = _obs_cache(observation)
@@ -494,10 +609,10 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
         img, _ = self._silhouette(observation)
         h, w = img.shape
-        pts, wt = self.quadrature(batch.projection.quads)
-        px = np.floor(pts[..., 0] + 0.5).astype(np.int64)
-        py = np.floor(pts[..., 1] + 0.5).astype(np.int64)
-        keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.covered(pts)
+        x, y, wt = self._points(batch)
+        px = np.floor(x + 0.5).astype(np.int64)
+        py = np.floor(y + 0.5).astype(np.int64)
+        keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.hidden(("area", id(self)))
         wt = np.where(keep, wt, 0.0)
         area = wt.sum(axis=(1, 2))
         if self.mode == "area":
@@ -523,13 +638,13 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         img, a_img = self._silhouette(observation)
         h, w = img.shape
         out = np.zeros(proj.quads.shape[0])
-        pts_all, wt_all = self.quadrature(proj.quads)
+        x_all, y_all, wt_all = self.quadrature(proj.quads)
         for n in range(proj.quads.shape[0]):
             quads, depth = proj.quads[n], proj.depth[n]
             area = inter = 0.0
             for l in range(quads.shape[0]):
-                for g in range(self._u.size):
-                    x, y = float(pts_all[n, l, g, 0]), float(pts_all[n, l, g, 1])
+                for g in range(x_all.shape[2]):
+                    x, y = float(x_all[n, l, g]), float(y_all[n, l, g])
                     px, py = math.floor(x + 0.5), math.floor(y + 0.5)
                     if not (0 <= px < w and 0 <= py < h):
                         continue
@@ -591,6 +706,9 @@ class CombinedLikelihood:
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """The same from already projected states."""
         total = np.zeros(batch.n)
+        for lik, w in self.terms:
+            if w:
+                lik.register_points(batch)  # one coverage pass for every term's points
         for lik, w in self.terms:
             if w:
                 total += w * lik.log_likelihood_projected(batch, observation)

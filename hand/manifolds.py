@@ -93,18 +93,21 @@ def project_onto_segments(
     bi, bj = b[e[:, 0]], b[e[:, 1]]
     d = bj - bi  # (E, k)
     dd = np.einsum("ek,ek->e", d, d)
-    # (X - b_i).d = X.d - b_i.d, as one matrix product over all points and edges.
-    proj = x @ d.T - np.einsum("ek,ek->e", bi, d)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(dd > 0, proj / np.where(dd > 0, dd, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    # ||X - b_i - t d||^2 = ||X - b_i||^2 - 2 t (X - b_i).d + t^2 ||d||^2
-    xi2 = (
-        np.einsum("nk,nk->n", x, x)[:, None]
-        - 2.0 * (x @ bi.T)
-        + np.einsum("ek,ek->e", bi, bi)[None, :]
-    )
-    dist2 = np.maximum(xi2 - 2.0 * t * proj + t * t * dd, 0.0)
+    inv_dd = np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0)  # degenerate edge: t = 0
+    # (X - b_i).d = X.d - b_i.d, one matrix product over all points and edges.
+    proj = x @ d.T
+    proj -= np.einsum("ek,ek->e", bi, d)
+    t = proj * inv_dd
+    np.clip(t, 0.0, 1.0, out=t)
+    # ||X - b_i - t d||^2 = ||X - b_i||^2 - t (2 (X - b_i).d - t ||d||^2), in place.
+    dist2 = x @ (-2.0 * bi.T)
+    dist2 += np.einsum("ek,ek->e", bi, bi)
+    dist2 += np.einsum("nk,nk->n", x, x)[:, None]
+    proj *= 2.0
+    proj -= t * dd
+    proj *= t
+    dist2 -= proj
+    np.maximum(dist2, 0.0, out=dist2)
     return 1.0 - t, dist2
 
 

@@ -63,33 +63,48 @@ def label_dtype(n_links: int) -> np.dtype:
 
 def _link_spans(q: np.ndarray, H: int, W: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Row spans of N convex quads ``q (N, 4, 2)``: flat pixel start, length, pose index."""
-    n = q.shape[0]
     x, y = q[..., 0], q[..., 1]
     xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
-    sgn = np.sign(np.sum(x * yn - xn * y, axis=1))  # orientation of the quad
+    sgn = np.sign(np.sum(x * yn - xn * y, axis=1))[:, None]  # orientation of the quad
     ex, ey = xn - x, yn - y
-    # pixel (px, py) is inside edge k when A_k px + B_k(py) >= 0 (sgn-oriented cross product)
-    A = -sgn[:, None] * ey  # (N, 4)
-    c0 = sgn[:, None] * (ey * x - ex * y)  # B = sgn * ex * py + c0
-    c1 = sgn[:, None] * ex
-    r0 = np.clip(np.floor(y.min(axis=1)), 0, H).astype(np.intp)
-    r1 = np.clip(np.ceil(y.max(axis=1)), -1, H - 1).astype(np.intp)
-    hb = int(max(0, (r1 - r0).max(initial=-1) + 1))
-    rows = r0[:, None] + np.arange(hb)  # (N, hb)
-    B = c1[:, None, :] * rows[:, :, None] + c0[:, None, :]  # (N, hb, 4)
-    Ab = np.broadcast_to(A[:, None, :], B.shape)
+    # pixel (px, py) is inside edge k when A px + c1 py + c0 >= 0 (sgn-oriented cross product)
+    A, c1, c0 = -sgn * ey, sgn * ex, sgn * (ey * x - ex * y)
     with np.errstate(divide="ignore", invalid="ignore"):
-        bound = -B / Ab
-    lo = np.where(Ab > 0, bound, -np.inf).max(axis=2)
-    hi = np.where(Ab < 0, bound, np.inf).min(axis=2)
-    flat_ok = np.all((Ab != 0) | (B >= 0), axis=2)
-    start = np.clip(np.ceil(lo), 0, W)
-    end = np.clip(np.ceil(hi), 0, W)
-    ok = flat_ok & (rows <= r1[:, None]) & (sgn != 0)[:, None] & (end > start)
-    start = start[ok].astype(np.int64)
-    count = (end[ok] - start).astype(np.int64)
-    pose = np.broadcast_to(np.arange(n)[:, None], ok.shape)[ok]
-    return (pose * H + rows[ok]) * W + start, count, pose
+        alpha, beta = -c1 / A, -c0 / A  # edge k bounds px at alpha * py + beta
+        y_edge = -c0 / c1
+    lo_edge, hi_edge, flat = A > 0, A < 0, A == 0
+    # horizontal edges bound the rows instead: c1 py + c0 >= 0
+    top = np.where(flat & (c1 > 0), np.ceil(y_edge), -np.inf).max(axis=1)
+    bottom = np.where(flat & (c1 < 0), np.floor(y_edge), np.inf).min(axis=1)
+    r0 = np.clip(np.maximum(np.floor(y.min(axis=1)), top), 0, H)
+    r1 = np.clip(np.minimum(np.ceil(y.max(axis=1)), bottom), -1, H - 1)
+    r1[sgn[:, 0] == 0] = -1  # degenerate (zero-area) quad: covers nothing
+    n_rows = (r1 - r0 + 1).astype(np.int64)
+    hb = int(max(0, n_rows.max(initial=0)))
+    # A convex quad has at most 3 left (lower-bound) and 3 right (upper-bound) edges: gather
+    # them into 3 slots each (unused slots bound nothing) and fold r0 into the offsets.
+    k = np.arange(hb, dtype=np.float32)
+    alpha, beta = np.nan_to_num(alpha), np.nan_to_num(beta)
+    bounds = []
+    for side, fill, combine in ((lo_edge, -np.inf, np.maximum), (hi_edge, np.inf, np.minimum)):
+        slot = np.argsort(~side, axis=1, kind="stable")[:, :3]
+        on = np.take_along_axis(side, slot, axis=1)
+        a_s = np.where(on, np.take_along_axis(alpha, slot, axis=1), 0.0)
+        b_s = np.where(on, np.take_along_axis(beta, slot, axis=1), fill) + a_s * r0[:, None]
+        a_s, b_s = a_s.astype(np.float32), b_s.astype(np.float32)
+        acc = a_s[:, :1] * k + b_s[:, :1]
+        for j in (1, 2):
+            combine(acc, a_s[:, j : j + 1] * k + b_s[:, j : j + 1], out=acc)
+        np.ceil(acc, out=acc)
+        np.clip(acc, 0, W, out=acc)
+        bounds.append(acc)
+    lo, hi = bounds
+    ok = np.flatnonzero((hi > lo) & (k < n_rows[:, None]))
+    start = lo.reshape(-1)[ok].astype(np.int64)
+    count = hi.reshape(-1)[ok].astype(np.int64) - start
+    pose = ok // max(hb, 1)
+    row = r0.astype(np.int64)[pose] + ok % max(hb, 1)
+    return (pose * H + row) * W + start, count, pose
 
 
 def _spans(proj: Projection, H: int, W: int) -> tuple[np.ndarray, ...]:
@@ -104,17 +119,21 @@ def _spans(proj: Projection, H: int, W: int) -> tuple[np.ndarray, ...]:
         s, c, pose = _link_spans(proj.quads[:, link], H, W)
         starts.append(s)
         counts.append(c)
-        links.append(np.full(s.shape, link))
-        ranks.append(rank[pose, link])
+        links.append(np.full(s.shape, link, dtype=np.int16))
+        ranks.append(rank[pose, link].astype(np.int16))
     return (np.concatenate(starts), np.concatenate(counts), np.concatenate(links),
             np.concatenate(ranks))  # fmt: skip
 
 
 def _expand(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """Flat pixel indices of spans (a ragged arange)."""
+    """Flat pixel indices (intp) of spans: a ragged arange."""
     total = int(counts.sum())
     offsets = np.cumsum(counts) - counts
-    return np.repeat(starts - offsets, counts) + np.arange(total, dtype=np.int64)
+    # int32 arithmetic is markedly faster here; blocks keep indices below 2**31
+    small = starts.size == 0 or int(starts.max()) + total < 2**31
+    dtype = np.int32 if small else np.int64
+    idx = np.repeat((starts - offsets).astype(dtype), counts) + np.arange(total, dtype=dtype)
+    return idx.astype(np.intp, copy=False)
 
 
 def _blocks(n: int, H: int, W: int) -> range:
@@ -148,18 +167,16 @@ def render_labels(
         part = proj.take(slice(a, a + blocks.step))
         flat = out[a : a + blocks.step].reshape(-1)
         starts, counts, links, ranks = _spans(part, H, W)
-        order = np.argsort(ranks, kind="stable")
-        starts, counts, links, ranks = starts[order], counts[order], links[order], ranks[order]
+        # draw rank by rank (far first); within a rank each pose draws one link, so no pixel
+        # is written twice in one assignment and nearer ranks, written later, win
+        key = ranks * L + links
+        order = np.argsort(key, kind="stable")
+        starts, counts, key = starts[order], counts[order], key[order]
         idx = _expand(starts, counts)
-        vals = np.repeat(links.astype(out.dtype), counts)
-        # one write per rank: within a rank each pose draws one link, so no index repeats and
-        # the nearer ranks, written later, win
-        per_rank = np.bincount(ranks, weights=counts, minlength=L).astype(np.int64)
-        bounds = np.concatenate([[0], np.cumsum(per_rank)])
-        for r in range(L):
-            lo, hi = bounds[r], bounds[r + 1]
-            if hi > lo:
-                flat[idx[lo:hi]] = vals[lo:hi]
+        per_group = np.bincount(key, weights=counts, minlength=L * L).astype(np.int64)
+        bounds = np.concatenate([[0], np.cumsum(per_group)])
+        for g in np.flatnonzero(per_group):
+            flat[idx[bounds[g] : bounds[g + 1]]] = g % L
     return out
 
 
@@ -183,7 +200,8 @@ def silhouette_area(
 ) -> np.ndarray:
     """Area (pixels inside the image) of each pose's union silhouette, int64 (N,).
 
-    Computed block by block, so it needs no (N, H, W) array.
+    Computed from the row spans alone (the union length of overlapping spans per row), so it
+    builds no image at all.
     """
     _check(proj)
     H, W = _shape(image_shape)
@@ -192,10 +210,17 @@ def silhouette_area(
     blocks = _blocks(n, H, W)
     for a in blocks:
         part = proj.take(slice(a, a + blocks.step))
-        canvas = np.zeros(part.n_poses * H * W, dtype=bool)
         starts, counts, _, _ = _spans(part, H, W)
-        canvas[_expand(starts, counts)] = True
-        area[a : a + part.n_poses] = canvas.reshape(part.n_poses, -1).sum(axis=1)
+        order = np.argsort(starts, kind="stable")
+        starts, ends = starts[order], starts[order] + counts[order]
+        # spans never cross a row, so one running maximum over the sorted flat spans gives,
+        # for each span, how far the previous spans of its row already reach
+        reach = np.maximum.accumulate(ends)
+        covered_before = np.concatenate([[0], reach[:-1]])
+        gain = np.clip(ends - np.maximum(starts, covered_before), 0, None)
+        area[a : a + part.n_poses] = np.bincount(
+            starts // (H * W), weights=gain, minlength=part.n_poses
+        ).astype(np.int64)
     return area
 
 

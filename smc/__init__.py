@@ -1,5 +1,74 @@
-"""smc: a generic, vectorised sequential Monte Carlo (particle filter) framework."""
+"""smc: a generic, vectorised sequential Monte Carlo (particle filter) framework.
 
+Plug-ins (initial distribution, transition prior, proposal, likelihood, resampler) are small
+classes following the :mod:`smc.interfaces` protocols; :class:`ParticleFilter` composes them
+with the standard or the marginal weighting scheme and tracks the log evidence.
+"""
+
+from smc.dynamics import LinearGaussianPrior
+from smc.errors import DegenerateWeightsError, SMCError
+from smc.filter import Callback, FilterResult, FrameDiagnostics, ParticleFilter
+from smc.gaussian import GaussianKernel, as_covariance
+from smc.initial import GaussianInitial
 from smc.interfaces import Initial, Likelihood, Proposal, Resampler, TransitionPrior
+from smc.kalman import KalmanResult, kalman_filter
+from smc.likelihoods import LinearGaussianLikelihood
+from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
+from smc.particle_set import ParticleSet
+from smc.proposals import BootstrapProposal, GaussianRandomWalkProposal
+from smc.resampling import (
+    RESAMPLERS,
+    MultinomialResampler,
+    ResidualResampler,
+    StratifiedResampler,
+    SystematicResampler,
+    make_resampler,
+    multinomial_resample,
+    offspring_counts,
+    residual_resample,
+    stratified_resample,
+    systematic_resample,
+)
+from smc.simulate import simulate
+from smc.weighting import WEIGHTINGS, log_mixture_density
 
-__all__ = ["Initial", "Likelihood", "Proposal", "Resampler", "TransitionPrior"]
+__all__ = [
+    "BootstrapProposal",
+    "Callback",
+    "DegenerateWeightsError",
+    "FilterResult",
+    "FrameDiagnostics",
+    "GaussianInitial",
+    "GaussianKernel",
+    "GaussianRandomWalkProposal",
+    "Initial",
+    "KalmanResult",
+    "Likelihood",
+    "LinearGaussianLikelihood",
+    "LinearGaussianPrior",
+    "MultinomialResampler",
+    "ParticleFilter",
+    "ParticleSet",
+    "Proposal",
+    "RESAMPLERS",
+    "Resampler",
+    "ResidualResampler",
+    "SMCError",
+    "StratifiedResampler",
+    "SystematicResampler",
+    "TransitionPrior",
+    "WEIGHTINGS",
+    "as_covariance",
+    "ess_from_log_weights",
+    "kalman_filter",
+    "log_mixture_density",
+    "log_sum_exp",
+    "make_resampler",
+    "multinomial_resample",
+    "normalise_log_weights",
+    "offspring_counts",
+    "residual_resample",
+    "simulate",
+    "stratified_resample",
+    "systematic_resample",
+]

@@ -82,8 +82,8 @@ class GaussianKernel:
     --------
     >>> import numpy as np
     >>> k = GaussianKernel(np.eye(2))
-    >>> float(k.log_density_paired(np.zeros((1, 2)), np.zeros((1, 2)))[0]) == -np.log(2 * np.pi)
-    True
+    >>> round(float(k.log_density_paired(np.zeros((1, 2)), np.zeros((1, 2)))[0]), 6)
+    -1.837877
     """
 
     def __init__(self, cov: object, name: str = "cov") -> None:

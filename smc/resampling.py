@@ -147,14 +147,14 @@ def stratified_resample(
     """
     w = _weights_array(weights)
     m = _n_draws(n, w.shape[0])
-    u = rng.random(m)
+    u = np.empty(m + 1)
+    rng.random(out=u[:m])
+    u[m] = 2.0  # sentinel: the count at c == 1 is exactly m
     x = _cdf(w)
     x *= m
-    fl = np.floor(x)
-    k = fl.astype(np.int64)
-    idx = np.minimum(k, m - 1)
-    k += (k < m) & (u[idx] < x - fl)
-    k[-1] = m
+    k = x.astype(np.int64)  # floor, since x >= 0
+    x -= k
+    k += u[k] < x
     return _ancestors_from_boundaries(k, m)
 
 

@@ -1,0 +1,353 @@
+"""Sequences to track: synthetic motion, a recorded joint-angle trajectory, or real frames.
+
+``sequence.source``:
+
+``synthetic``
+    the natural-motion generator (:func:`hand.motion_synthetic.generate_natural_motion`,
+    parameters in ``sequence.generator``) with ``sequence.seed`` produces ``n_frames`` of
+    joint angles, rendered as below.
+``trajectory``
+    ``sequence.path`` is a CSV whose header is the object's joint names (the 20 hand joints,
+    in any column order), degrees, one row per frame. The frames are rendered by
+    :mod:`hand.synthetic` with a global translation that drifts as a bounded random walk
+    (``render.drift_px`` per frame, within ``render.max_offset_px`` of ``render.start``),
+    background clutter and sensor noise.
+``frames``
+    ``sequence.path`` is a folder of images (sorted by name) or a video file (read with
+    imageio), with ``sequence.initial_pose``; ``sequence.truth_path`` optionally holds the
+    true joint angles (a trajectory CSV) for the metrics.
+
+Whatever the source, the tracker only sees what the observation pipeline
+(:class:`hand.observation.ObservationPipeline`) extracts from the images.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.config import ExperimentConfig, ObjectConfig, SequenceConfig
+from experiments.errors import SequenceError
+from experiments.loading import resolve_package_path
+
+__all__ = [
+    "Sequence",
+    "build_object",
+    "read_trajectory",
+    "drift_path",
+    "read_frames",
+    "load_sequence",
+    "IMAGE_SUFFIXES",
+]
+
+IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif")
+
+
+@dataclass
+class Sequence:
+    """Frames, their observations and (when known) the ground truth.
+
+    Attributes
+    ----------
+    name
+        Identifier (the trajectory file's stem, ``synthetic-<seed>``, ...).
+    images
+        ``(T, H, W, 3)`` uint8 frames (kept for overlays).
+    observations
+        ``T`` observations from the observation pipeline.
+    truth_angles, truth_pose
+        ``(T, J)`` degrees and ``(T, 2)`` / ``(T, 4)`` pose, or ``None`` when unknown (real
+        frames: the pose always, the angles unless ``sequence.truth_path`` gives them).
+    initial_angles, initial_pose
+        The state of the first frame that the trackers start from.
+    image_shape
+        ``(H, W)``.
+    """
+
+    name: str
+    images: np.ndarray
+    observations: list[Any]
+    truth_angles: np.ndarray | None
+    truth_pose: np.ndarray | None
+    initial_angles: np.ndarray
+    initial_pose: np.ndarray
+    image_shape: tuple[int, int]
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames T."""
+        return len(self.observations)
+
+    @property
+    def scale(self) -> float:
+        """Global scale of the object at the first frame (1 for a translation pose)."""
+        p = self.initial_pose
+        return float(p[3]) if p.shape[0] == 4 else 1.0
+
+
+def build_object(obj: ObjectConfig) -> tuple[Any, Any, float]:
+    """The object's spec, its :class:`hand.kinematics.ArticulatedModel` and its length (px).
+
+    The length is the hand length HL for the hand; for another spec, the largest distance
+    from the model origin to an end effector's tip at zero joint angles (the loss threshold
+    of the metrics is a fraction of it).
+    """
+    from hand.kinematics import ArticulatedModel
+
+    if obj.kind == "hand":
+        from hand.hand_model import cardboard_hand
+
+        spec = cardboard_hand(hand_length=obj.hand_length, hand_breadth=obj.hand_breadth)
+        model = ArticulatedModel(spec)
+        return spec, model, float(obj.hand_length)
+    from hand.spec import load_spec
+
+    spec = load_spec(resolve_package_path(str(obj.path)))
+    model = ArticulatedModel(spec)
+    if not model.end_effectors:
+        raise SequenceError(
+            f"object spec {obj.path}: field 'end_effectors' is empty; the metrics need them"
+        )
+    proj = model.project(np.zeros((1, len(model.joint_names))), np.zeros((1, 2)))
+    tips = np.asarray(proj.end_effector_tips)[0]
+    return spec, model, float(np.linalg.norm(tips, axis=1).max())
+
+
+def read_trajectory(path: str | Path, joint_names: tuple[str, ...]) -> np.ndarray:
+    """Read a trajectory CSV: a header naming exactly ``joint_names`` (any order), degrees.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T, J)`` in ``joint_names`` order.
+
+    Raises
+    ------
+    SequenceError
+        Naming the file and the missing/unknown columns, or the line of a bad value.
+    """
+    p = resolve_package_path(str(path)) if str(path).startswith("package://") else Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8") as fh:
+            rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError) as err:
+        raise SequenceError(f"trajectory {p}: cannot read ({err})") from None
+    if not rows:
+        raise SequenceError(f"trajectory {p}: empty file; expected a header of joint names")
+    header = [h.strip() for h in rows[0]]
+    missing = [n for n in joint_names if n not in header]
+    unknown = [h for h in header if h not in joint_names]
+    if missing or unknown or len(set(header)) != len(header):
+        raise SequenceError(
+            f"trajectory {p}: the header must name the {len(joint_names)} joints "
+            f"(degrees, one row per frame); missing columns: {missing or 'none'}; "
+            f"unknown columns: {unknown or 'none'}; expected: {', '.join(joint_names)}"
+        )
+    if len(rows) < 2:
+        raise SequenceError(f"trajectory {p}: header but no frames")
+    order = [header.index(n) for n in joint_names]
+    out = np.empty((len(rows) - 1, len(joint_names)))
+    for i, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise SequenceError(
+                f"trajectory {p}, line {i + 2}: {len(row)} fields, header has {len(header)}"
+            )
+        try:
+            out[i] = [float(row[c]) for c in order]
+        except ValueError:
+            bad = next(header[c] for c in order if not _is_float(row[c]))
+            raise SequenceError(
+                f"trajectory {p}, line {i + 2}, column {bad!r}: "
+                f"{row[header.index(bad)]!r} is not a number"
+            ) from None
+    if not np.all(np.isfinite(out)):
+        raise SequenceError(f"trajectory {p}: non-finite joint angles")
+    return out
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def drift_path(
+    n: int, start: tuple[float, float], drift_px: float, max_offset_px: float, seed: int
+) -> np.ndarray:
+    """``(n, 2)`` global translations: a bounded Gaussian random walk from ``start``.
+
+    Each step adds ``N(0, drift_px^2)`` per axis; an offset leaving the disc of radius
+    ``max_offset_px`` around ``start`` is pulled back onto it.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x0D71F7]))
+    steps = rng.standard_normal((n, 2)) * float(drift_px)
+    steps[0] = 0.0
+    off = np.zeros((n, 2))
+    for t in range(1, n):  # a loop over frames (not particles): the bound is path-dependent
+        o = off[t - 1] + steps[t]
+        r = float(np.hypot(*o))
+        if r > max_offset_px > 0:
+            o *= max_offset_px / r
+        elif max_offset_px == 0:
+            o[:] = 0.0
+        off[t] = o
+    return np.asarray(start, dtype=float) + off
+
+
+def read_frames(path: str | Path) -> np.ndarray:
+    """Frames of a folder of images (sorted by file name) or of a video, ``(T, H, W, 3)`` uint8.
+
+    Raises
+    ------
+    SequenceError
+        When nothing readable is there, or frames differ in size.
+    """
+    import imageio.v3 as iio
+
+    p = resolve_package_path(str(path)) if str(path).startswith("package://") else Path(path)
+    if not p.exists():
+        raise SequenceError(f"frames {p}: no such folder or video file")
+    try:
+        if p.is_dir():
+            files = sorted(f for f in p.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+            if not files:
+                raise SequenceError(
+                    f"frames {p}: no images ({', '.join(IMAGE_SUFFIXES)}) in the folder"
+                )
+            frames = [iio.imread(f) for f in files]
+        else:
+            frames = list(iio.imiter(p))
+    except SequenceError:
+        raise
+    except Exception as err:
+        raise SequenceError(f"frames {p}: cannot read ({err})") from None
+    out = []
+    for i, f in enumerate(frames):
+        a = np.asarray(f)
+        if a.ndim == 2:
+            a = np.repeat(a[..., None], 3, axis=2)
+        if a.ndim != 3 or a.shape[2] not in (3, 4):
+            raise SequenceError(f"frames {p}: frame {i} has shape {a.shape}, expected an image")
+        a = a[..., :3]
+        if a.dtype != np.uint8:
+            a = np.clip(a.astype(float) * (255.0 / max(1.0, float(a.max()))), 0, 255)
+            a = a.astype(np.uint8)
+        out.append(a)
+    if len({a.shape for a in out}) > 1:
+        raise SequenceError(f"frames {p}: frames differ in size ({sorted({a.shape for a in out})})")
+    if not out:
+        raise SequenceError(f"frames {p}: the video has no frames")
+    return np.stack(out)
+
+
+def _select(n_total: int, seq: SequenceConfig) -> np.ndarray:
+    idx = np.arange(seq.start_frame, n_total, seq.stride)
+    if seq.n_frames is not None:
+        idx = idx[: seq.n_frames]
+    if idx.size == 0:
+        raise SequenceError(
+            f"sequence: start_frame {seq.start_frame} / stride {seq.stride} leave no frames "
+            f"of {n_total}"
+        )
+    return idx
+
+
+def _initial_angles(seq: SequenceConfig, joint_names: tuple[str, ...]) -> np.ndarray:
+    ip = seq.initial_pose
+    assert ip is not None
+    if isinstance(ip.joint_angles, list):
+        if len(ip.joint_angles) != len(joint_names):
+            raise SequenceError(
+                f"sequence.initial_pose.joint_angles: {len(ip.joint_angles)} values, the object "
+                f"has {len(joint_names)} joints ({', '.join(joint_names)})"
+            )
+        return np.asarray(ip.joint_angles, dtype=float)
+    unknown = [k for k in ip.joint_angles if k not in joint_names]
+    if unknown:
+        raise SequenceError(
+            f"sequence.initial_pose.joint_angles: unknown joints {unknown}; "
+            f"joints: {', '.join(joint_names)}"
+        )
+    return np.array([float(ip.joint_angles.get(n, 0.0)) for n in joint_names])
+
+
+def _synthetic_angles(config: ExperimentConfig, joint_names: tuple[str, ...]) -> np.ndarray:
+    from hand.motion_synthetic import generate_natural_motion
+
+    seq = config.sequence
+    if config.object.kind != "hand":
+        raise SequenceError("sequence.source 'synthetic' generates hand motion; object.kind must "
+                            "be 'hand' (use a trajectory CSV for other objects)")  # fmt: skip
+    from experiments.runner import load_motion_model
+
+    n = seq.start_frame + seq.stride * int(seq.n_frames or 1)
+    rng = np.random.default_rng(np.random.SeedSequence([seq.seed, 0x5E0]))
+    try:
+        motion = generate_natural_motion(load_motion_model(config), n, rng, **seq.generator)
+    except TypeError as err:  # an unknown generator parameter
+        raise SequenceError(f"sequence.generator: {err}") from None
+    return np.asarray(motion.angles, dtype=float)
+
+
+def load_sequence(config: ExperimentConfig) -> Sequence:
+    """Build the sequence of ``config``: frames, observations and ground truth.
+
+    Raises
+    ------
+    SequenceError
+        For unreadable or malformed inputs (the message names the file and field).
+    """
+    from hand.observation import ObservationPipeline
+
+    from experiments.rendering import render_sequence
+
+    seq = config.sequence
+    spec, model, _ = build_object(config.object)
+    names = tuple(model.joint_names)
+    pipeline = ObservationPipeline(**seq.observation)
+    if seq.source == "frames":
+        images = read_frames(str(seq.path))
+        idx = _select(len(images), seq)
+        images = images[idx]
+        truth = None
+        if seq.truth_path is not None:
+            truth_all = read_trajectory(seq.truth_path, names)
+            if truth_all.shape[0] < idx.max() + 1:
+                raise SequenceError(
+                    f"sequence.truth_path {seq.truth_path}: {truth_all.shape[0]} rows, the "
+                    f"frames need {idx.max() + 1}"
+                )
+            truth = truth_all[idx]
+        assert seq.initial_pose is not None
+        init_angles = _initial_angles(seq, names)
+        init_pose = np.asarray(seq.initial_pose.translation, dtype=float)
+        observations = [pipeline.process(im) for im in images]
+        name = Path(str(seq.path)).stem
+        # real frames: the true translation is unknown, so only the joint error is measured
+        return Sequence(
+            name, images, observations, truth, None, init_angles, init_pose,
+            tuple(images.shape[1:3]),
+        )  # fmt: skip
+    if seq.source == "trajectory":
+        angles = read_trajectory(str(seq.path), names)
+        name = Path(str(seq.path)).stem
+    else:
+        angles = _synthetic_angles(config, names)
+        name = f"synthetic-{seq.seed}"
+    idx = _select(angles.shape[0], seq)
+    angles = angles[idx]
+    r = seq.render
+    start = r.start if r.start is not None else (r.width / 2.0, r.height / 2.0)
+    poses = drift_path(len(idx), start, r.drift_px, r.max_offset_px, r.seed)
+    images = render_sequence(config.object, spec, angles, poses, r)
+    observations = [pipeline.process(im) for im in images]
+    return Sequence(
+        name, images, observations, angles, poses, angles[0].copy(), poses[0].copy(),
+        (r.height, r.width),
+    )  # fmt: skip

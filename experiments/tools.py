@@ -1,0 +1,148 @@
+"""The library calls behind ``handsmc learn`` and ``handsmc render`` (no re-implementation)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.errors import ConfigError
+
+__all__ = ["learn_model", "render_trajectory"]
+
+
+def learn_model(
+    data: str | Path | None,
+    out: str | Path,
+    *,
+    variance: float | None = None,
+    n_components: int | None = None,
+    n_bases: int | None = None,
+    basis_method: str | None = None,
+    graph: str | None = None,
+    seed: int | None = None,
+) -> Any:
+    """Learn the natural-motion model from the glove recordings and save it to ``out``.
+
+    With no option given this is :func:`hand.motion_model.rebuild_default`, which reproduces
+    the shipped model file exactly; any option re-learns from the training subjects with the
+    shipped settings changed accordingly (:func:`hand.motion_model.learn`).
+
+    Parameters
+    ----------
+    data
+        The ``real_glove`` folder (``None``: the environment variable ``HANDSMC_SHARED_DATA``).
+    out
+        Model file to write (JSON, reloads with ``NaturalMotionModel.load``).
+    variance, n_components, n_bases, basis_method, graph, seed
+        Overrides of the shipped settings.
+
+    Returns
+    -------
+    hand.NaturalMotionModel
+    """
+    from hand import motion_model as mm
+
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    options = {
+        "variance": variance,
+        "n_components": n_components,
+        "n_bases": n_bases,
+        "basis_method": basis_method,
+        "graph": graph,
+        "seed": seed,
+    }
+    if all(v is None for v in options.values()):
+        return mm.rebuild_default(data, out)
+    from hand.glove import load_r2g
+
+    s = dict(mm.DEFAULT_SETTINGS)
+    trajectories, report = load_r2g(
+        data, tuple(s["subjects"]), rate_hz=s["rate_hz"], limits=s["limits"]
+    )
+    settings = {**s, **{k: v for k, v in options.items() if v is not None}}
+    model = mm.learn(
+        trajectories,
+        rng=np.random.default_rng(settings["seed"]),
+        n_components=settings.get("n_components"),
+        variance=settings["variance"],
+        n_bases=settings["n_bases"],
+        basis_method=settings["basis_method"],
+        graph=settings["graph"],
+        min_count=settings["min_count"],
+        n_init=settings["n_init"],
+        info={"settings": settings, "cleaning": report.model_dump()},
+    )
+    model.save(out)
+    return model
+
+
+def render_trajectory(
+    trajectory: str | Path,
+    out: str | Path,
+    overrides: Sequence[str] = (),
+    png: bool = False,
+) -> list[Path]:
+    """Render a trajectory CSV to frames, exactly as an experiment would see them.
+
+    Writes ``frames.gif`` (the synthetic frames), ``overlay.gif`` (the true model drawn over
+    them, front faces green, back faces red), ``truth.csv`` (joint angles and the drifting
+    translation per frame) and, with ``png``, every frame as ``frame_XXXX.png``.
+
+    Parameters
+    ----------
+    trajectory
+        CSV with a header of the object's joint names (degrees).
+    out
+        Output folder.
+    overrides
+        ``"key=value"`` settings of the sequence/object (``sequence.render.clutter=1``,
+        ``sequence.n_frames=50``, ``object.hand_length=140``, ...).
+    png
+        Also write one PNG per frame.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    import imageio.v3 as iio
+
+    from experiments.animation import overlay_frames, write_gif
+    from experiments.io import atomic_path, atomic_write_text, format_csv
+    from experiments.loading import config_from_dict
+    from experiments.sequences import build_object, load_sequence
+
+    base = {
+        "name": "render",
+        "sequence": {"source": "trajectory", "path": str(Path(trajectory).resolve())},
+        "methods": [
+            {"name": "none", "state_space": "joint", "prior": "gaussian_ax",
+             "likelihood": "edge", "n_particles": 1}
+        ],
+    }  # fmt: skip
+    bad = [o for o in overrides if not o.split("=", 1)[0].startswith(("sequence.", "object."))]
+    if bad:
+        raise ConfigError(f"render --set accepts sequence.* and object.* keys only, got {bad}")
+    cfg = config_from_dict(base, "handsmc render", overrides)
+    spec, model, _ = build_object(cfg.object)
+    seq = load_sequence(cfg)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_gif(out / "frames.gif", list(seq.images))]
+    over = overlay_frames(model, seq.images, seq.truth_angles, seq.truth_pose)
+    written.append(write_gif(out / "overlay.gif", over))
+    cols: dict[str, Any] = {"frame": np.arange(seq.n_frames)}
+    cols["tx"], cols["ty"] = seq.truth_pose[:, 0], seq.truth_pose[:, 1]
+    for i, n in enumerate(model.joint_names):
+        cols[n] = seq.truth_angles[:, i]
+    written.append(atomic_write_text(out / "truth.csv", format_csv(cols)))
+    if png:
+        for t, im in enumerate(seq.images):
+            p = out / f"frame_{t:04d}.png"
+            with atomic_path(p) as tmp:
+                iio.imwrite(tmp, im, extension=".png")
+            written.append(p)
+    return written

@@ -1,0 +1,567 @@
+"""The particle filter: composes the plug-ins, weights, resamples and tracks the evidence."""
+
+from __future__ import annotations
+
+import math
+import numbers
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from smc._checks import is_numeric_array, positive_int
+from smc.errors import DegenerateWeightsError
+from smc.logmath import log_sum_exp
+from smc.particle_set import ParticleSet
+from smc.proposals import BootstrapProposal
+from smc.resampling import SystematicResampler
+from smc.weighting import WEIGHTINGS, default_block_size, log_mixture_density
+
+__all__ = ["ParticleFilter", "FilterResult", "FrameDiagnostics", "Callback"]
+
+
+@dataclass(frozen=True)
+class FrameDiagnostics:
+    """What one :meth:`ParticleFilter.step` did.
+
+    Parameters
+    ----------
+    frame : int
+        0-based index of the frame.
+    ess : float
+        Effective sample size of the new weighted set.
+    resampled : bool
+        Whether the parents of this frame's particles were drawn by resampling (decided
+        from the previous frame's ESS; always ``False`` at frame 0).
+    log_evidence_increment : float
+        ``log p(z_t | z_{0:t-1})`` estimate of this frame.
+    log_evidence : float
+        Running ``log p(z_{0:t})`` estimate after this frame.
+    time_s : float
+        Wall-clock seconds the step took.
+    """
+
+    frame: int
+    ess: float
+    resampled: bool
+    log_evidence_increment: float
+    log_evidence: float
+    time_s: float
+
+
+#: ``callback(frame_index, particle_set, diagnostics) -> bool | None``; ``True`` stops a run.
+Callback = Callable[[int, ParticleSet, FrameDiagnostics], "bool | None"]
+
+
+@dataclass(frozen=True, eq=False)
+class FilterResult:
+    """Per-frame output of :meth:`ParticleFilter.run`.
+
+    Parameters
+    ----------
+    means : numpy.ndarray
+        ``(T, D)`` weighted means.
+    covs : numpy.ndarray
+        ``(T, D, D)`` weighted covariances.
+    ess : numpy.ndarray
+        ``(T,)`` effective sample sizes.
+    resampled : numpy.ndarray
+        ``(T,)`` bool, whether frame ``t``'s parents were drawn by resampling.
+    log_evidence_increments : numpy.ndarray
+        ``(T,)`` per-frame ``log p(z_t | z_{0:t-1})`` estimates.
+    times : numpy.ndarray
+        ``(T,)`` seconds per step.
+    final_particles : ParticleSet
+        The weighted particle set after the last processed frame.
+    stopped_early : bool
+        Whether the callback stopped the run before the observations ran out.
+    """
+
+    means: np.ndarray
+    covs: np.ndarray
+    ess: np.ndarray
+    resampled: np.ndarray
+    log_evidence_increments: np.ndarray
+    times: np.ndarray
+    final_particles: ParticleSet
+    stopped_early: bool = False
+
+    @property
+    def log_evidence(self) -> float:
+        """Estimate of ``log p(z_{0:T-1})``: the sum of the increments of this run."""
+        return float(np.sum(self.log_evidence_increments))
+
+    @property
+    def log_evidence_path(self) -> np.ndarray:
+        """``(T,)`` running log evidence after each frame."""
+        return np.cumsum(self.log_evidence_increments)
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames processed ``T``."""
+        return int(self.means.shape[0])
+
+
+def _require(obj: object, name: str, methods: Iterable[str], role: str) -> None:
+    missing = [m for m in methods if not callable(getattr(obj, m, None))]
+    if missing:
+        raise TypeError(
+            f"{name} must implement smc.{role} (missing method(s) {', '.join(missing)}), "
+            f"got {type(obj).__name__}"
+        )
+
+
+class ParticleFilter:
+    """Sequential importance sampling with ESS-triggered resampling.
+
+    Frame 0 draws the particles from ``initial`` and weights them by the likelihood. Each
+    later frame (1) resamples the previous set if its ESS is below ``ess_threshold * N``
+    (always for ``ess_threshold >= 1``, never for ``0``), (2) proposes one child per parent,
+    (3) weights the children with the chosen scheme and (4) adds
+    ``logsumexp(new log weights) - logsumexp(carried log weights)`` to the log evidence.
+
+    Parameters
+    ----------
+    initial : Initial
+        Distribution of the first frame's state.
+    prior : TransitionPrior
+        Dynamics ``p(x_t | x_{t-1})``.
+    likelihood : Likelihood
+        Observation model ``p(z_t | x_t)``.
+    proposal : Proposal, optional
+        Importance distribution; default :class:`BootstrapProposal` (the prior). A proposal
+        with a true class attribute ``proposes_from_prior`` lets the standard scheme skip the
+        (cancelling) prior/proposal density terms.
+    resampler : Resampler, optional
+        Ancestor sampler; default :class:`SystematicResampler`.
+    n_particles : int, optional
+        Number of particles ``N >= 1``.
+    weighting : {"standard", "marginal"}, optional
+        ``"standard"``: path weights ``w p / q``. ``"marginal"``: mixture weights
+        ``f / g`` (O(N^2), computed in blocks of ``block_size`` rows).
+    ess_threshold : float, optional
+        Resample when ``ESS < ess_threshold * N``; in ``[0, 1]``, ``1`` = every frame.
+    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None, optional
+        Randomness. An int or seed sequence (or ``None``, which draws fresh entropy once) is
+        remembered, so :meth:`reset` and :meth:`run` replay bit-identically; a Generator is
+        used as it is and not replayed.
+    block_size : int, optional
+        Rows per pairwise block in the marginal scheme (default: about 2**20 / N, so a
+        block holds about 8 MiB).
+
+    Examples
+    --------
+    >>> import numpy as np, smc
+    >>> pf = smc.ParticleFilter(
+    ...     initial=smc.GaussianInitial(np.zeros(1), np.eye(1)),
+    ...     prior=smc.LinearGaussianPrior(np.eye(1), 0.1 * np.eye(1)),
+    ...     likelihood=smc.LinearGaussianLikelihood(np.eye(1), np.eye(1)),
+    ...     n_particles=200, seed=0)
+    >>> result = pf.run(np.zeros((5, 1)))
+    >>> result.means.shape, result.covs.shape, result.ess.shape
+    ((5, 1), (5, 1, 1), (5,))
+    """
+
+    def __init__(
+        self,
+        *,
+        initial: Any,
+        prior: Any,
+        likelihood: Any,
+        proposal: Any = None,
+        resampler: Any = None,
+        n_particles: int = 1000,
+        weighting: str = "standard",
+        ess_threshold: float = 0.5,
+        seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+        block_size: int | None = None,
+    ) -> None:
+        self.n_particles = positive_int(n_particles, "n_particles")
+        if not isinstance(weighting, str) or weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {list(WEIGHTINGS)}, got {weighting!r}")
+        self.weighting = weighting
+        if isinstance(ess_threshold, bool) or not isinstance(ess_threshold, numbers.Real):
+            raise TypeError(f"ess_threshold must be a number in [0, 1], got {ess_threshold!r}")
+        if not 0.0 <= float(ess_threshold) <= 1.0:
+            raise ValueError(f"ess_threshold must be in [0, 1], got {ess_threshold!r}")
+        self.ess_threshold = float(ess_threshold)
+        self.block_size = None if block_size is None else positive_int(block_size, "block_size")
+
+        proposal = BootstrapProposal() if proposal is None else proposal
+        resampler = SystematicResampler() if resampler is None else resampler
+        from_prior = bool(getattr(proposal, "proposes_from_prior", False))
+        _require(initial, "initial", ["sample"], "Initial")
+        _require(likelihood, "likelihood", ["log_likelihood"], "Likelihood")
+        needs = {
+            "standard": [] if from_prior else ["log_density_paired"],
+            "marginal": ["log_density"],
+        }[weighting]
+        _require(prior, "prior", ["sample", *needs], "TransitionPrior")
+        _require(proposal, "proposal", ["propose", *needs], "Proposal")
+        if not callable(resampler):
+            raise TypeError(
+                f"resampler must be callable as resampler(weights, rng), "
+                f"got {type(resampler).__name__}"
+            )
+        self._check_dims(initial=initial, prior=prior, likelihood=likelihood, proposal=proposal)
+        self.initial = initial
+        self.prior = prior
+        self.likelihood = likelihood
+        self.proposal = proposal
+        self.resampler = resampler
+        self._from_prior = from_prior
+
+        if isinstance(seed, np.random.Generator):
+            self._seed_seq: np.random.SeedSequence | None = None
+            self._rng = seed
+        elif seed is None or isinstance(seed, np.random.SeedSequence):
+            self._seed_seq = seed if seed is not None else np.random.SeedSequence()
+            self._rng = np.random.default_rng(self._seed_seq)
+        elif isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0:
+            self._seed_seq = np.random.SeedSequence(int(seed))
+            self._rng = np.random.default_rng(self._seed_seq)
+        else:
+            raise TypeError(
+                "seed must be a non-negative int, a numpy SeedSequence, a numpy Generator "
+                f"or None, got {seed!r}"
+            )
+        self._particles: ParticleSet | None = None
+        self._frame = -1
+        self._log_evidence = 0.0
+
+    @staticmethod
+    def _check_dims(**plugins: Any) -> None:
+        dims = {
+            name: int(d)
+            for name, p in plugins.items()
+            if isinstance(d := getattr(p, "dim", None), numbers.Integral)
+        }
+        if len(set(dims.values())) > 1:
+            listing = ", ".join(f"{k}.dim={v}" for k, v in dims.items())
+            raise ValueError(f"the plug-ins disagree on the state dimension: {listing}")
+
+    # ------------------------------------------------------------------ state
+    @property
+    def particles(self) -> ParticleSet | None:
+        """The current weighted particle set (``None`` before the first frame)."""
+        return self._particles
+
+    @property
+    def frame(self) -> int:
+        """Index of the last processed frame (``-1`` before the first)."""
+        return self._frame
+
+    @property
+    def log_evidence(self) -> float:
+        """Running estimate of ``log p(z_{0:frame})``."""
+        return self._log_evidence
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator every random draw of the filter comes from."""
+        return self._rng
+
+    def reset(self, seed: int | np.random.SeedSequence | np.random.Generator | None = None) -> None:
+        """Forget every frame; optionally re-seed.
+
+        Parameters
+        ----------
+        seed : int, numpy.random.SeedSequence, numpy.random.Generator or None, optional
+            New seed. ``None`` restarts the generator from the remembered seed (a
+            bit-identical replay), or keeps using the Generator given at construction.
+        """
+        if seed is not None:
+            if isinstance(seed, np.random.Generator):
+                self._seed_seq, self._rng = None, seed
+            elif isinstance(seed, np.random.SeedSequence):
+                self._seed_seq = seed
+            elif isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0:
+                self._seed_seq = np.random.SeedSequence(int(seed))
+            else:
+                raise TypeError(
+                    "seed must be a non-negative int, a numpy SeedSequence, a numpy "
+                    f"Generator or None, got {seed!r}"
+                )
+        if self._seed_seq is not None:
+            self._rng = np.random.default_rng(self._seed_seq)
+        self._particles = None
+        self._frame = -1
+        self._log_evidence = 0.0
+
+    # ------------------------------------------------------------------ checks
+    def _states(self, states: Any, source: str, frame: int, dim: int | None) -> np.ndarray:
+        x = np.asarray(states, dtype=np.float64)
+        n = self.n_particles
+        if x.ndim != 2 or x.shape[0] != n or (dim is not None and x.shape[1] != dim):
+            want = f"({n}, {dim if dim is not None else 'D'})"
+            raise ValueError(f"frame {frame}: {source} must return shape {want}, got {x.shape}")
+        if not np.isfinite(x).all():
+            raise ValueError(f"frame {frame}: {source} returned non-finite states")
+        return x
+
+    def _vector(self, values: Any, source: str, frame: int) -> np.ndarray:
+        v = np.asarray(values, dtype=np.float64)
+        if v.shape != (self.n_particles,):
+            raise ValueError(
+                f"frame {frame}: {source} must return shape ({self.n_particles},), got {v.shape}"
+            )
+        if np.isnan(v).any():
+            raise ValueError(f"frame {frame}: {source} returned NaN")
+        if np.isposinf(v).any():
+            raise ValueError(f"frame {frame}: {source} returned +inf")
+        return v
+
+    def _ancestors(self, ancestors: Any, frame: int) -> np.ndarray:
+        a = np.asarray(ancestors)
+        n = self.n_particles
+        if a.shape != (n,) or a.dtype.kind not in "iu":
+            raise ValueError(
+                f"frame {frame}: resampler must return ({n},) integer indices, "
+                f"got shape {a.shape} dtype {a.dtype}"
+            )
+        if a.min() < 0 or a.max() >= n:
+            raise ValueError(f"frame {frame}: resampler returned indices outside [0, {n})")
+        return a.astype(np.int64, copy=False)
+
+    @staticmethod
+    def _check_observation(observation: Any, frame: int) -> None:
+        if is_numeric_array(observation) and not np.all(np.isfinite(observation)):
+            raise ValueError(f"observation at frame {frame} must be finite (got NaN or inf)")
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, observation: Any) -> FrameDiagnostics:
+        """Advance the filter by one frame.
+
+        Parameters
+        ----------
+        observation : object
+            The frame's observation, passed unchanged to the likelihood and proposal.
+            Numeric arrays and numbers must be finite; other objects are not inspected.
+
+        Returns
+        -------
+        FrameDiagnostics
+            ESS, resampling flag, evidence increment and timing of the frame. The new
+            weighted set is :attr:`particles`.
+
+        Raises
+        ------
+        DegenerateWeightsError
+            If every weight of the frame is zero; the filter's state is left unchanged.
+        ValueError
+            On a non-finite numeric observation or a plug-in returning wrong shapes, NaN
+            or ``+inf``.
+        """
+        frame = self._frame + 1
+        self._check_observation(observation, frame)
+        start = time.perf_counter()
+        if self._particles is None:
+            new_set, increment = self._first(observation, frame)
+        else:
+            new_set, increment = self._advance(self._particles, observation, frame)
+        elapsed = time.perf_counter() - start
+        self._particles = new_set
+        self._frame = frame
+        self._log_evidence += increment
+        return FrameDiagnostics(
+            frame=frame,
+            ess=new_set.ess,
+            resampled=new_set.resampled,
+            log_evidence_increment=increment,
+            log_evidence=self._log_evidence,
+            time_s=elapsed,
+        )
+
+    def _finish(
+        self,
+        states: np.ndarray,
+        log_w: np.ndarray,
+        log_carried_total: float,
+        ancestors: np.ndarray | None,
+        resampled: bool,
+        frame: int,
+    ) -> tuple[ParticleSet, float]:
+        if np.isnan(log_w).any() or np.isposinf(log_w).any():
+            raise ValueError(
+                f"frame {frame}: the importance weights are NaN or +inf; the prior and "
+                "proposal log densities are inconsistent (e.g. the proposal gives density "
+                "zero to a state it proposed)"
+            )
+        total = float(log_sum_exp(log_w))
+        if total == -math.inf:
+            raise DegenerateWeightsError(frame)
+        log_w -= total
+        states.flags.writeable = False
+        log_w.flags.writeable = False
+        if ancestors is not None:
+            ancestors.flags.writeable = False
+        return ParticleSet(states, log_w, ancestors, resampled), total - log_carried_total
+
+    def _first(self, observation: Any, frame: int) -> tuple[ParticleSet, float]:
+        x = self._states(
+            self.initial.sample(self.n_particles, self._rng), "initial.sample", frame, None
+        )
+        log_lik = self._vector(
+            self.likelihood.log_likelihood(x, observation), "likelihood.log_likelihood", frame
+        )
+        # carried weights are uniform, 1/N each: their log-sum-exp is 0
+        log_w = log_lik - math.log(self.n_particles)
+        return self._finish(x, log_w, 0.0, None, False, frame)
+
+    def _advance(
+        self, prev: ParticleSet, observation: Any, frame: int
+    ) -> tuple[ParticleSet, float]:
+        n = self.n_particles
+        old = prev.states
+        log_prev = prev.log_weights  # normalised by _finish
+        w_prev = prev.weights
+        resample = self.ess_threshold >= 1.0 or (
+            1.0 / float(np.dot(w_prev, w_prev)) < self.ess_threshold * n
+        )
+        if resample:
+            ancestors = self._ancestors(self.resampler(w_prev, self._rng), frame)
+            parents = old[ancestors]
+        else:
+            ancestors = np.arange(n, dtype=np.int64)
+            parents = old
+        new = self._states(
+            self.proposal.propose(parents, observation, self._rng, self.prior),
+            "proposal.propose",
+            frame,
+            old.shape[1],
+        )
+        log_lik = self._vector(
+            self.likelihood.log_likelihood(new, observation), "likelihood.log_likelihood", frame
+        )
+        log_n = math.log(n)
+        if self.weighting == "standard":
+            if resample:
+                log_w = log_lik - log_n
+                log_carried_total = 0.0
+            else:
+                log_w = log_lik + log_prev
+                log_carried_total = float(log_sum_exp(log_prev))
+            if not self._from_prior:
+                log_p = self._vector(
+                    self.prior.log_density_paired(new, parents), "prior.log_density_paired", frame
+                )
+                log_q = self._vector(
+                    self.proposal.log_density_paired(new, parents, observation, self.prior),
+                    "proposal.log_density_paired",
+                    frame,
+                )
+                log_w = log_w + (log_p - log_q)
+        else:
+            block = self.block_size or default_block_size(n)
+            # f: the predictive mixture under the previous weights
+            log_f = log_mixture_density(
+                lambda b: self.prior.log_density(b, old), new, log_prev, block
+            )
+            # g: the mixture the children were really drawn from
+            log_g_mix = log_prev if resample else np.full(n, -log_n)
+            log_g = log_mixture_density(
+                lambda b: self.proposal.log_density(b, old, observation, self.prior),
+                new,
+                log_g_mix,
+                block,
+            )
+            with np.errstate(invalid="ignore"):
+                log_w = (log_f - log_g) + log_lik - log_n
+            log_carried_total = 0.0
+        return self._finish(new, log_w, log_carried_total, ancestors, resample, frame)
+
+    # ------------------------------------------------------------------ running
+    def run(
+        self,
+        observations: Any,
+        callback: Callback | None = None,
+        reset: bool = True,
+    ) -> FilterResult:
+        """Filter a whole sequence of observations.
+
+        Parameters
+        ----------
+        observations : array_like or iterable
+            A ``(T, ...)`` numeric array (one row per frame) or any iterable of per-frame
+            observation objects.
+        callback : callable, optional
+            ``callback(frame_index, particle_set, diagnostics)`` after every frame; a true
+            return value stops the run.
+        reset : bool, optional
+            Start from frame 0 with the remembered seed (default). ``False`` continues from
+            the current state.
+
+        Returns
+        -------
+        FilterResult
+            Per-frame means, covariances, ESS, resampling flags, evidence increments and
+            times; ``log_evidence`` is their sum over this call.
+
+        Raises
+        ------
+        ValueError
+            If ``observations`` is empty, not finite (numeric arrays) or the wrong shape
+            for the likelihood.
+        DegenerateWeightsError
+            If a frame's weights all vanish.
+        """
+        if isinstance(observations, np.ndarray):
+            if observations.ndim == 0:
+                raise ValueError("observations must have a leading frame axis, got a scalar")
+            if is_numeric_array(observations):
+                bad = ~np.isfinite(observations.reshape(observations.shape[0], -1)).all(axis=1)
+                if bad.any():
+                    raise ValueError(
+                        f"observations must be finite: frame {int(np.argmax(bad))} has NaN or inf"
+                    )
+        elif isinstance(observations, str | bytes) or not isinstance(observations, Iterable):
+            raise TypeError(
+                "observations must be an array (T, ...) or an iterable of per-frame objects, "
+                f"got {type(observations).__name__}"
+            )
+        if callback is not None and not callable(callback):
+            raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+        if reset:
+            self.reset()
+        means: list[np.ndarray] = []
+        covs: list[np.ndarray] = []
+        ess: list[float] = []
+        resampled: list[bool] = []
+        increments: list[float] = []
+        times: list[float] = []
+        stopped = False
+        for observation in observations:
+            diag = self.step(observation)
+            ps = self._particles
+            assert ps is not None
+            means.append(ps.mean)
+            covs.append(ps.cov)
+            ess.append(diag.ess)
+            resampled.append(diag.resampled)
+            increments.append(diag.log_evidence_increment)
+            times.append(diag.time_s)
+            if callback is not None and callback(diag.frame, ps, diag):
+                stopped = True
+                break
+        if not means:
+            raise ValueError("observations must contain at least one frame")
+        assert self._particles is not None
+        return FilterResult(
+            means=np.stack(means),
+            covs=np.stack(covs),
+            ess=np.asarray(ess),
+            resampled=np.asarray(resampled, dtype=bool),
+            log_evidence_increments=np.asarray(increments),
+            times=np.asarray(times),
+            final_particles=self._particles,
+            stopped_early=stopped,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"ParticleFilter(n_particles={self.n_particles}, weighting={self.weighting!r}, "
+            f"ess_threshold={self.ess_threshold}, proposal={self.proposal!r}, "
+            f"resampler={self.resampler!r})"
+        )

@@ -1,0 +1,223 @@
+"""Edge / silhouette likelihoods on rendered frames of real test-subject motion."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hand.fixtures import list_fixture_trajectories, load_fixture_trajectory
+from hand.hand_model import cardboard_hand, named_pose
+from hand.joints import joint_index
+from hand.kinematics import ArticulatedModel
+from hand.likelihoods import (
+    CombinedLikelihood,
+    EdgeLikelihood,
+    ProjectedStates,
+    SilhouetteLikelihood,
+    line_taps,
+)
+from hand.motion_model import NaturalMotionModel
+from hand.observation import ObservationPipeline
+from hand.render import silhouette_area
+from hand.state_space import StateSpace
+from hand.synthetic import SyntheticRenderer
+
+POSE = np.array([160.0, 125.0])
+
+
+@pytest.fixture(scope="module")
+def setup():
+    spec = cardboard_hand()
+    model = ArticulatedModel(spec)
+    space = StateSpace.joint_space(model.joint_names)
+    rng = np.random.default_rng(0)
+    renderer = SyntheticRenderer(spec, rng=rng)
+    pipeline = ObservationPipeline()
+    frames = []
+    for name in list_fixture_trajectories():
+        angles = load_fixture_trajectory(name).angles
+        for t in (0, 150, 299):
+            image = renderer.render(angles[t], POSE, rng).image
+            frames.append((angles[t], pipeline.process(image)))
+    edge = EdgeLikelihood(model, space)
+    area = SilhouetteLikelihood(model, space)
+    overlap = SilhouetteLikelihood(model, space, mode="overlap")
+    combined = CombinedLikelihood([(edge, 1.0), (area, 1.0)])
+    return SimpleNamespace(
+        model=model, space=space, frames=frames, edge=edge, area=area, overlap=overlap,
+        combined=combined, renderer=renderer, pipeline=pipeline,
+    )  # fmt: skip
+
+
+def _perturbed(space, theta, rms, n, rng):
+    d = rng.standard_normal((n, theta.size))
+    d *= rms * np.sqrt(theta.size) / np.linalg.norm(d, axis=1, keepdims=True)
+    x = np.repeat(space.from_render(theta[None], POSE[None]), n, axis=0)
+    x[:, 2:] += d
+    return x
+
+
+def test_vectorised_equals_per_hypothesis_reference(setup):
+    rng = np.random.default_rng(1)
+    theta, obs = setup.frames[4]
+    x = _perturbed(setup.space, theta, 15.0, 12, rng)
+    x[:, :2] += rng.normal(0, 8, (12, 2))
+    x[0, :2] = [-30.0, 400.0]  # partly outside the image
+    for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
+        fast = lik.log_likelihood(x, obs)
+        ref = lik.log_likelihood_reference(x, obs)
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+
+
+def test_batch_scores_equal_single_scores(setup):
+    rng = np.random.default_rng(2)
+    theta, obs = setup.frames[1]
+    x = _perturbed(setup.space, theta, 10.0, 9, rng)
+    batch = setup.combined.log_likelihood(x, obs)
+    single = np.array([setup.combined.log_likelihood(x[i : i + 1], obs)[0] for i in range(9)])
+    np.testing.assert_allclose(batch, single, atol=1e-8)
+
+
+def test_true_pose_beats_10_degree_perturbations(setup):
+    rng = np.random.default_rng(3)
+    wins = []
+    for theta, obs in setup.frames:
+        x0 = setup.space.from_render(theta[None], POSE[None])
+        x = _perturbed(setup.space, theta, 10.0, 40, rng)
+        wins.append(setup.combined.log_likelihood(x, obs) < setup.combined.log_likelihood(x0, obs))
+    assert np.mean(wins) >= 0.95, np.mean(wins)
+
+
+def test_score_falls_off_monotonically_with_perturbation_size(setup):
+    rng = np.random.default_rng(4)
+    sizes = [0.0, 2.5, 5.0, 10.0, 20.0, 40.0]
+    means = np.zeros(len(sizes))
+    for theta, obs in setup.frames[::2]:
+        for i, rms in enumerate(sizes):
+            means[i] += setup.combined.log_likelihood(
+                _perturbed(setup.space, theta, rms, 30, rng), obs
+            ).mean()
+    assert np.all(np.diff(means) < 0), means
+
+
+def _fist_hidden():
+    theta = named_pose("fist")
+    for f in ("index", "middle", "ring", "little"):
+        theta[joint_index(f"{f}_dip")] = 90.0
+    return theta
+
+
+def test_hidden_finger_moving_does_not_change_the_score(setup):
+    theta = _fist_hidden()
+    frame = setup.renderer.render(theta, POSE, np.random.default_rng(5))
+    obs = setup.pipeline.process(frame.image)
+    col = 2 + joint_index("middle_dip")
+    x = np.repeat(setup.space.from_render(theta[None], POSE[None]), 6, axis=0)
+    x[:, col] = [90.0, 95.0, 100.0, 105.0, 110.0, 115.0]
+    # the middle fingertip is entirely behind its middle phalanx in all these poses
+    dense = SilhouetteLikelihood(setup.model, setup.space, grid=(20, 10))
+    batch = setup.edge.project(x)
+    qx, qy, _ = dense.quadrature(batch.projection.quads)
+    tip = setup.model.link_names.index("middle_distal")
+    assert batch.covered(qx, qy)[:, tip].all()
+    for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
+        s = lik.log_likelihood(x, obs)
+        np.testing.assert_allclose(s, s[0], rtol=0, atol=1e-9)
+    # control: the same motion of a visible joint does change the score
+    y = x.copy()
+    y[:, col] = 90.0
+    y[:, 2 + joint_index("index_mcp")] = [85.0, 80.0, 75.0, 70.0, 65.0, 60.0]
+    assert np.ptp(setup.edge.log_likelihood(y, obs)) > 1.0
+
+
+def test_occluded_points_contribute_nothing():
+    model = ArticulatedModel(cardboard_hand())
+    space = StateSpace.joint_space(model.joint_names)
+    edge = EdgeLikelihood(model, space)
+    x = space.from_render(named_pose("fist")[None], POSE[None])
+    batch = edge.project(x)
+    # An edge map full of edges: away from the border every point of one orientation scores
+    # the same positive value, so the score is a sum over the visible points only.
+    obs = SimpleNamespace(edges=np.ones((240, 320), bool), silhouette=None, cache={})
+    table = edge.table(obs)
+    inner = table[:, 20:-20, 20:-20]
+    assert np.ptp(inner, axis=(1, 2)).max() < 1e-12 and inner.min() > 0
+    ex, ey, orient, ok = edge.sample_points(batch.projection.quads)
+    assert ex.min() > 20 and ex.max() < 300 and ey.min() > 20 and ey.max() < 220
+    visible, _ = edge.counted(batch, (240, 320))
+    assert ok.all() and 0 < visible.sum() < visible.size  # some points are covered
+    per_point = np.broadcast_to(inner[:, 0, 0][orient][..., None], visible.shape)
+    np.testing.assert_allclose(edge.log_likelihood(x, obs), per_point[visible].sum())
+
+
+def test_quadrature_area_matches_rasterised_area(setup):
+    rng = np.random.default_rng(6)
+    theta, obs = setup.frames[7]
+    x = _perturbed(setup.space, theta, 20.0, 50, rng)
+    area, _ = setup.area.areas(setup.area.project(x), obs)
+    exact = silhouette_area(setup.model.project(*setup.space.to_render(x)))
+    # a midpoint quadrature of the union: a few per cent, unbiased on average
+    rel = (area - exact) / exact
+    assert np.median(np.abs(rel)) < 0.05 and np.abs(rel).max() < 0.15
+    assert abs(rel.mean()) < 0.02
+
+
+def test_line_taps_cover_the_window_once():
+    for angle in np.linspace(0, np.pi, 17)[:-1]:
+        dx, dy, w = line_taps(angle, 6.0, 2.0)
+        z = dx * np.cos(angle) + dy * np.sin(angle)
+        assert np.all(np.abs(z) <= 6.0) and len(set(zip(dx, dy, strict=True))) == dx.size
+        np.testing.assert_allclose(w, np.exp(-(z**2) / 8.0))
+        assert (0, 0) in set(zip(dx.tolist(), dy.tolist(), strict=True))
+    dx, dy, _ = line_taps(0.0, 3.0, 1.0)
+    assert dx.tolist() == [-3, -2, -1, 0, 1, 2, 3] and not dy.any()
+
+
+def test_table_is_memoised_per_observation(setup):
+    theta, obs = setup.frames[0]
+    t1 = setup.edge.table(obs)
+    assert setup.edge.table(obs) is t1
+    other = EdgeLikelihood(setup.model, setup.space, sigma_e=3.0)
+    assert other.table(obs) is not t1
+
+
+def test_same_likelihood_serves_the_configuration_space(setup):
+    motion = NaturalMotionModel.default()
+    conf = StateSpace.from_motion_model(motion)
+    edge_c = EdgeLikelihood(setup.model, conf)
+    theta, obs = setup.frames[2]
+    rng = np.random.default_rng(7)
+    xc = np.column_stack([np.tile(POSE, (5, 1)), rng.normal(0, 20, (5, conf.articulation_dim))])
+    xj = setup.space.from_render(*conf.to_render(xc))
+    np.testing.assert_allclose(
+        edge_c.log_likelihood(xc, obs), setup.edge.log_likelihood(xj, obs), atol=1e-9
+    )
+
+
+def test_bad_input_is_rejected(setup):
+    with pytest.raises(ValueError, match="joint_names"):
+        EdgeLikelihood(setup.model, StateSpace.joint_space(("a", "b")))
+    with pytest.raises(ValueError, match="global pose"):
+        EdgeLikelihood(setup.model, StateSpace.joint_space(setup.model.joint_names, pose="none"))
+    with pytest.raises(ValueError, match="sigma_e"):
+        EdgeLikelihood(setup.model, setup.space, sigma_e=0.0)
+    with pytest.raises(KeyError, match="unknown links"):
+        EdgeLikelihood(setup.model, setup.space, links=["wrist"])
+    with pytest.raises(ValueError, match="mode"):
+        SilhouetteLikelihood(setup.model, setup.space, mode="iou")
+    with pytest.raises(TypeError, match="edges"):
+        setup.edge.log_likelihood(np.zeros((1, 22)), object())
+    with pytest.raises(ValueError, match="another model"):
+        other = EdgeLikelihood(ArticulatedModel(cardboard_hand()), setup.space)
+        CombinedLikelihood([(setup.edge, 1.0), (other, 1.0)])
+    with pytest.raises(ValueError, match="states must be"):
+        setup.edge.log_likelihood(np.zeros((1, 5)), setup.frames[0][1])
+
+
+def test_covering_pairs_follow_the_renderer_rule():
+    model = ArticulatedModel(cardboard_hand())
+    proj = model.project(named_pose("fist")[None], POSE)
+    n, l, l2 = ProjectedStates(proj).covering_pairs()
+    d = proj.depth[0]
+    assert np.all((d[l2] > d[l]) | ((d[l2] == d[l]) & (l2 > l)))
+    assert not np.any(l == l2)
