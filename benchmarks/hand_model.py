@@ -21,6 +21,7 @@ import argparse
 import json
 import platform
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,11 @@ def ours(model, q, pose, part: str = "all") -> None:
             render_labels(proj, SHAPE)
 
 
+def area_only(model, q, pose) -> None:
+    for a in range(0, q.shape[0], BLOCK):
+        silhouette_area(model.project(q[a : a + BLOCK], pose[a : a + BLOCK]), SHAPE)
+
+
 def reference(model, q, pose, part: str = "all") -> None:
     proj = model.project_reference(q, pose)
     if part == "all":
@@ -80,17 +86,19 @@ def main(argv: list[str] | None = None) -> dict:
     for n in sizes:
         q, pose = random_poses(model, n, rng)
         m = min(n, ref_cap)
-        t_ours = best_of(lambda: ours(model, q, pose), repeats)
-        t_fk = best_of(lambda: ours(model, q, pose, "fk"), repeats)
-        t_area = best_of(lambda: silhouette_area(model.project(q, pose), SHAPE), repeats)
-        t_ref = best_of(lambda: reference(model, q[:m], pose[:m]), 1) * n / m
-        t_ref_fk = best_of(lambda: reference(model, q[:m], pose[:m], "fk"), 1) * n / m
+        t_ours = best_of(partial(ours, model, q, pose), repeats)
+        t_fk = best_of(partial(ours, model, q, pose, "fk"), repeats)
+        t_area = best_of(partial(area_only, model, q, pose), repeats)
+        t_ref = best_of(partial(reference, model, q[:m], pose[:m]), 1) * n / m
+        t_ref_fk = best_of(partial(reference, model, q[:m], pose[:m], "fk"), 1) * n / m
         rows.append(dict(n=n, ref_poses=m, ours=t_ours, fk=t_fk, area=t_area, ref=t_ref,
                          ref_fk=t_ref_fk))  # fmt: skip
     print(f"hand model FK + rasterisation, {SHAPE[1]}x{SHAPE[0]}, {model.n_links} links, "
           f"{model.n_joints} joints ({platform.processor() or platform.machine()})")  # fmt: skip
-    head = (f"{'N':>6} {'ours s':>9} {'poses/s':>10} {'ref s':>9} {'ref timed on':>12} "
-            f"{'speedup':>8} {'FK speedup':>10} {'raster speedup':>14} {'area-only s':>11}")
+    head = (
+        f"{'N':>6} {'ours s':>9} {'poses/s':>10} {'ref s':>9} {'ref timed on':>12} "
+        f"{'speedup':>8} {'FK speedup':>10} {'raster speedup':>14} {'area-only s':>11}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:

@@ -174,8 +174,19 @@ def run(shared: str, quick: bool) -> dict:
             )
     ref = models[("kmeans", 8 if quick else 28)]
     x_speed = ref.to_configuration(eval_test[: 2000 if quick else None])
+    # Per test subject: largest difference of its mean posture from the training mean.
+    offsets = {
+        str(subj): float(
+            np.abs(
+                np.concatenate([t.angles for t in test if t.subject == subj]).mean(0)
+                - theta_train.mean(0)
+            ).max()
+        )
+        for subj in sorted({t.subject for t in test})
+    }
     results = {
         "k": int(ref.n_components),
+        "test_mean_posture_offset_max_deg": offsets,
         "variance_target": DEFAULT_SETTINGS["variance"],
         "explained_variance_curve": [float(c) for c in curve],
         "k_for_90": int(np.searchsorted(curve, 0.90) + 1),

@@ -15,7 +15,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
 
 from hand.motion_model import DEFAULT_SETTINGS, NaturalMotionModel  # noqa: E402
 
@@ -80,35 +79,34 @@ def plot_graph(model: NaturalMotionModel, path: Path) -> Path:
     return path
 
 
-def _draw_hand(ax, proj, n: int) -> None:
-    order = np.argsort(proj.depth[n], kind="stable")  # far first, nearer drawn over
-    for link in order:
-        face = "#fdd0a2" if proj.front[n, link] else "#d9a27a"
-        ax.add_patch(Polygon(proj.quads[n, link], closed=True, fc=face, ec="#7f2704", lw=0.5))
-
-
 def plot_bases(model: NaturalMotionModel, path: Path, columns: int = 7) -> Path:
-    """Every basis configuration rendered as a small cardboard hand (palm to the camera)."""
+    """Every basis configuration drawn as a small cardboard hand (palm to the camera).
+
+    Uses the hand model's own overlay (:func:`hand.overlay.draw_projection`: front faces
+    green, back faces red, joints as dots), one tile per basis.
+    """
     from hand.hand_model import cardboard_hand
     from hand.kinematics import ArticulatedModel
+    from hand.overlay import draw_projection
 
-    hand = ArticulatedModel(cardboard_hand(hand_length=100.0))
+    hand = ArticulatedModel(cardboard_hand(hand_length=90.0))
     theta = model.to_joint_angles(model.bases)
-    proj = hand.project(theta, np.array([0.0, 0.0]), clip=True)
+    # One frame that just holds every basis's hand: project at the origin, then shift.
+    pts = hand.project(theta, np.array([0.0, 0.0]), clip=True).quads.reshape(-1, 2)
+    lo, hi = pts.min(0) - 4.0, pts.max(0) + 4.0
+    shape = (int(np.ceil(hi[1] - lo[1])), int(np.ceil(hi[0] - lo[0])))
+    proj = hand.project(theta, -lo, clip=True)
     frames = np.array(model.info.get("basis_frames", [0] * model.n_bases), dtype=float)
     share = frames / max(frames.sum(), 1.0)
     rows = int(np.ceil(model.n_bases / columns))
-    fig, axes = plt.subplots(rows, columns, figsize=(1.4 * columns, 1.75 * rows), dpi=110)
-    pts = proj.quads.reshape(-1, 2)
-    lo, hi = pts.min(0) - 3, pts.max(0) + 3
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(1.3 * columns, 1.3 * rows * shape[0] / shape[1] + 0.3), dpi=110
+    )
     for n, ax in enumerate(np.ravel(axes)):
         ax.set_axis_off()
         if n >= model.n_bases:
             continue
-        _draw_hand(ax, proj, n)
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(hi[1], lo[1])  # image y points down
-        ax.set_aspect("equal")
+        ax.imshow(draw_projection(None, proj, n, image_shape=shape, upscale=2))
         ax.set_title(f"b{n}  {100 * share[n]:.1f} %", fontsize=7)
     fig.suptitle("Basis configurations of the shipped model (share of training frames)", fontsize=9)
     fig.tight_layout()
@@ -147,11 +145,17 @@ def _row(results: dict, method: str, m: int) -> dict:
 def write_markdown(results: dict, path: Path) -> Path:
     """docs/natural_motion.md: method, the coverage table, the discussion."""
     curve = np.asarray(results["explained_variance_curve"])
-    km, fs = _row(results, "kmeans", 28), _row(results, "finger_state", 28)
-    km64 = _row(results, "kmeans", 64)
+    ms = sorted({r["M"] for r in results["rows"]})
+    m_ref = 28 if 28 in ms else ms[-1]  # a --quick run has fewer M values
+    km, fs = _row(results, "kmeans", m_ref), _row(results, "finger_state", m_ref)
+    km64 = _row(results, "kmeans", ms[-1])
     t, tr = km["test"], km["train"]
     clean = results["cleaning"]["train"]
     sp = results["speed"]
+    paper = " (the paper's choice)" if m_ref == 28 else ""
+    offset_txt = " / ".join(
+        f"{v:.0f} (subject {k})" for k, v in results["test_mean_posture_offset_max_deg"].items()
+    )
     curve_txt = ", ".join(f"{c:.3f}" for c in curve[:10])
     text = f"""# The natural-motion model on real glove data
 
@@ -200,7 +204,7 @@ median / share of frames within 5 deg / within 10 deg.
 
 {_table(results, "train")}
 
-k-means bases cover the test data better than finger-state bases at every M (at M = 28 the
+k-means bases cover the test data better than finger-state bases at every M (at M = {m_ref} the
 median distance to the learned manifolds is {km["test"]["manifold_learned"]["median"]:.1f}
 vs {fs["test"]["manifold_learned"]["median"]:.1f} deg), so the shipped model uses k-means.
 The finger-state rule with 2 levels has only 32 states, hence 3 levels (243 states) at
@@ -208,29 +212,30 @@ M = 64.
 
 ### What it shows
 
-* The claim holds only loosely. With the paper's M = 28 the median test frame is
+* The claim holds only loosely. With M = {m_ref}{paper} the median test frame is
   {t["manifold_learned"]["median"]:.1f} deg RMS from the union of the learned manifolds;
-  {100 * t["manifold_learned"]["within_10"]:.0f} % of frames are within 10 deg and
-  {100 * t["manifold_learned"]["within_5"]:.0f} % within 5 deg. The segments are clearly
-  better than the bases alone ({t["basis"]["median"]:.1f} deg, {100 * t["basis"]["within_10"]:.0f} %
-  within 10 deg): motion does travel between bases.
-* A large part of the gap is not the manifolds' fault: the test frames are already
-  {t["subspace"]["median"]:.1f} deg from the PCA subspace of the training subjects (only
-  {100 * t["subspace"]["within_5"]:.0f} % within 5 deg), against {tr["subspace"]["median"]:.1f} deg
-  for the training frames. Gloves are calibrated per wearer, and the test subjects' mean
-  posture differs from the training mean by up to 20 deg on single joints.
-* In sample the picture is better: training frames are
-  {tr["manifold_learned"]["median"]:.1f} deg from the manifolds
-  ({100 * tr["manifold_learned"]["within_10"]:.0f} % within 10 deg). More bases help both
-  (M = 64: {km64["test"]["manifold_learned"]["median"]:.1f} deg on test,
-  {km64["train"]["manifold_learned"]["median"]:.1f} deg on train), with diminishing returns.
+  {100 * t["manifold_learned"]["within_10"]:.0f} % of the frames are within 10 deg and
+  {100 * t["manifold_learned"]["within_5"]:.0f} % within 5 deg. The segments do better than
+  the bases alone ({t["basis"]["median"]:.1f} deg, {100 * t["basis"]["within_10"]:.0f} %
+  within 10 deg): motion does travel between bases, but not close to the segments.
+* The test subjects are harder than the training data in two ways. They lie farther from
+  the PCA subspace ({t["subspace"]["median"]:.1f} vs {tr["subspace"]["median"]:.1f} deg median,
+  the floor of every other column), and their postures are offset from the training
+  subjects' (the mean posture differs from the training mean by up to {offset_txt} deg on
+  single joints; gloves are calibrated per wearer). In sample the same model does markedly
+  better: training frames are {tr["manifold_learned"]["median"]:.1f} deg from the manifolds
+  ({100 * tr["manifold_learned"]["within_10"]:.0f} % within 10 deg,
+  {100 * tr["manifold_learned"]["within_5"]:.0f} % within 5 deg).
+* More bases help both (M = {km64["M"]}: {km64["test"]["manifold_learned"]["median"]:.1f} deg
+  on test, {km64["train"]["manifold_learned"]["median"]:.1f} deg on train), with
+  diminishing returns on the test subjects.
 * For a tracker this means the manifold proposal is a useful prior, but a tracker must be
   able to leave the manifolds (the defensive random-walk mixture of the proposal) and a new
   user's data sit several degrees off any model learned from others.
 
 ### Which graph
 
-The complete graph adds every pair of bases as a segment ({km["n_edges_complete"]} at M = 28,
+The complete graph adds every pair of bases as a segment ({km["n_edges_complete"]} at M = {m_ref},
 against {km["n_edges_learned"]} learned). It covers slightly more
 ({t["manifold_complete"]["median"]:.1f} vs {t["manifold_learned"]["median"]:.1f} deg median,
 {100 * t["manifold_complete"]["within_10"]:.0f} vs {100 * t["manifold_learned"]["within_10"]:.0f} %
@@ -257,7 +262,8 @@ Nearest manifold for {sp["n_points"]} points over {sp["n_edges"]} segments: vect
 
 ```
 python benchmarks/manifold_coverage.py --json coverage.json   # this page and its plots
-python -c "import hand.motion_model as m; m.rebuild_default(None, 'model.json')"
+HANDSMC_SHARED_DATA=/path/to/real_glove \\
+    python -c "import hand.motion_model as m; m.rebuild_default(None, 'model.json')"
 ```
 
 The shipped model (`hand/data/{"natural_motion_model.json"}`) was built with the settings

@@ -95,6 +95,12 @@ def run_experiment(
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", dump_config(config))
     specs = expand_runs(config)
+    if executor == "local" and workers > 1 and config.methods:
+        # build the sequence once here: the forked pool workers inherit it (and the overlay
+        # animations below need it in this process anyway)
+        from experiments.runner import _cached_sequence
+
+        _cached_sequence(config)
     payloads = run_specs(specs, executor=executor, workers=workers, progress=progress)
     for m in config.methods:
         ok = [p for p in payloads if p["method"] == m.name and p.get("status") == "ok"]

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 import zlib
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -224,7 +224,10 @@ def build_filter(
 
 
 def run_single(
-    config: ExperimentConfig, progress: str | None = None, registry: Registry | None = None
+    config: ExperimentConfig,
+    progress: str | None = None,
+    registry: Registry | None = None,
+    on_frame: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """Run the single method and seed of ``config``.
 
@@ -237,6 +240,9 @@ def run_single(
         A label to show a progress bar over frames (``None``: no bar).
     registry
         The plug-in registry (default: the process-wide one).
+    on_frame
+        Called as ``on_frame(frames_done, n_frames)`` after every frame (progress reports
+        from worker processes).
 
     Returns
     -------
@@ -277,6 +283,8 @@ def run_single(
             dlogz[t] = step.log_evidence_increment
             if bar is not None:
                 bar.update(1)
+            if on_frame is not None:
+                on_frame(t + 1, T)
     finally:
         if bar is not None:
             bar.close()

@@ -181,20 +181,30 @@ def expand_runs(
     return specs
 
 
-def execute_run(spec: RunSpec, progress: bool = False) -> dict[str, Any]:
+def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dict[str, Any]:
     """Run one spec and return its payload; never raises for a failing run.
 
     The payload holds ``status`` (``"ok"`` or ``"failed"``), the spec's fields, and either
     ``summary``, ``frames_csv`` (text), ``arrays`` and ``timing``, or ``error`` and
     ``traceback``. Nothing is written here: the caller writes (possibly on another machine).
+    ``progress`` shows a bar in this process; ``queue`` (a multiprocessing queue) instead
+    receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars.
     """
     from experiments.runner import run_single
 
     head = {"key": spec.key, "method": spec.method, "seed": spec.seed, "point": spec.point}
     t0 = time.perf_counter()
+    on_frame = None
+    if queue is not None:
+        label = spec.label()
+
+        def on_frame(done: int, total: int) -> None:
+            if done == total or done % 5 == 0:
+                queue.put((spec.key, label, done, total))
+
     try:
         cfg = config_from_dict(spec.config, f"run {spec.key}")
-        result = run_single(cfg, progress=spec.label() if progress else None)
+        result = run_single(cfg, progress=spec.label() if progress else None, on_frame=on_frame)
     except Exception as exc:  # recorded, the sweep goes on
         return {
             **head,
@@ -236,6 +246,26 @@ def write_run(out_dir: Path, spec: RunSpec, payload: Mapping[str, Any]) -> None:
         write_json(d / "error.json", dict(payload))
 
 
+def _bars_from_queue(queue: Any) -> None:
+    """Parent-side progress bars (one per run) fed by the workers' messages."""
+    from tqdm.auto import tqdm
+
+    bars: dict[str, Any] = {}
+    while True:
+        msg = queue.get()
+        if msg is None:
+            break
+        key, label, done, total = msg
+        if key not in bars:
+            bars[key] = tqdm(total=total, desc=label[:40], unit="frame", leave=False)
+        bar = bars[key]
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+    for bar in bars.values():
+        bar.close()
+
+
 def _iter_local(
     specs: list[RunSpec], workers: int, progress: bool
 ) -> Iterable[tuple[RunSpec, dict[str, Any]]]:
@@ -243,12 +273,28 @@ def _iter_local(
         for s in specs:
             yield s, execute_run(s, progress=progress)
         return
+    import multiprocessing
+    import threading
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futs = {pool.submit(execute_run, s): s for s in specs}
-        for f in as_completed(futs):
-            yield futs[f], f.result()
+    manager = queue = thread = None
+    if progress:
+        manager = multiprocessing.Manager()
+        queue = manager.Queue()
+        thread = threading.Thread(target=_bars_from_queue, args=(queue,), daemon=True)
+        thread.start()
+    # biggest runs first, so the pool's workers finish together
+    order = sorted(specs, key=lambda s: -int(s.config["methods"][0]["n_particles"]))
+    try:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futs = {pool.submit(execute_run, s, False, queue): s for s in order}
+            for f in as_completed(futs):
+                yield futs[f], f.result()
+    finally:
+        if queue is not None:
+            queue.put(None)
+            thread.join(timeout=5)
+            manager.shutdown()
 
 
 def _iter_dask(
@@ -301,7 +347,7 @@ def run_specs(
     address
         ``tcp://host:port`` of a running Dask scheduler.
     progress
-        Show a per-run progress bar (in-process runs only; otherwise one bar over runs).
+        Show a progress bar per run (local executor), or one over all runs (Dask).
     dask_processes
         LocalCluster workers as processes (``False``: threads in this process).
     on_result
@@ -317,7 +363,7 @@ def run_specs(
     else:
         it = _iter_local(specs, workers, progress and workers <= 1)
     bar = None
-    if progress and (executor == "dask" or workers > 1) and specs:
+    if progress and executor == "dask" and specs:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(specs), desc="runs", unit="run")

@@ -185,9 +185,9 @@ HAND_POSES: dict[str, np.ndarray] = {
     "fist": _pose(
         {
             **_fingers(85.0, 100.0, 65.0, FINGERS[1:]),
-            "thumb_cmc_rot": 50.0,
-            "thumb_mcp": 30.0,
-            "thumb_ip": 35.0,
+            "thumb_cmc_rot": 45.0,
+            "thumb_mcp": 20.0,
+            "thumb_ip": 20.0,
         }
     ),
     "pinch": _pose(  # thumb tip on the index tip (fitted numerically)

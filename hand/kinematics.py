@@ -51,10 +51,11 @@ class Projection:
         pixel; ties go to the later link in ``link_names`` (children over parents).
     base, tip : ndarray, shape (N, L, 2)
         Image points of each link's axis ends (``base`` is where its joints sit).
-    facing : ndarray, shape (N, L)
-        Cosine between the patch normal and the viewing direction (negative: back face).
-    link_names : tuple of str
-        The L link names, in the order of the link axis.
+    facing : ndarray, shape (N, L), optional
+        Cosine between the patch normal and the viewing direction (negative: back face);
+        defaults to +1 / -1 from ``front``.
+    link_names : tuple of str, optional
+        The L link names, in the order of the link axis (default ``link0 .. link{L-1}``).
     end_effectors : tuple of str
         Link names whose tips are the end effectors (e.g. fingertips).
     """
@@ -64,9 +65,31 @@ class Projection:
     depth: np.ndarray
     base: np.ndarray
     tip: np.ndarray
-    facing: np.ndarray
-    link_names: tuple[str, ...]
+    facing: np.ndarray | None = None
+    link_names: tuple[str, ...] = ()
     end_effectors: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        q = np.asarray(self.quads)
+        if q.ndim != 4 or q.shape[2:] != (4, 2):
+            raise ValueError(f"Projection.quads must have shape (N, L, 4, 2), got {q.shape}")
+        n, L = q.shape[:2]
+        for name, tail in (("front", ()), ("depth", ()), ("base", (2,)), ("tip", (2,))):
+            shape = np.shape(getattr(self, name))
+            if shape != (n, L, *tail):
+                raise ValueError(f"Projection.{name} must have shape {(n, L, *tail)}, got {shape}")
+        if self.facing is None:
+            object.__setattr__(self, "facing", np.where(self.front, 1.0, -1.0))
+        elif np.shape(self.facing) != (n, L):
+            raise ValueError(
+                f"Projection.facing must have shape {(n, L)}, got {np.shape(self.facing)}"
+            )
+        if not self.link_names:
+            object.__setattr__(self, "link_names", tuple(f"link{i}" for i in range(L)))
+        elif len(self.link_names) != L:
+            raise ValueError(
+                f"Projection.link_names must name {L} links, got {len(self.link_names)}"
+            )
 
     @property
     def n_poses(self) -> int:

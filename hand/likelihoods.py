@@ -23,9 +23,10 @@ window``. With ``C = 1 / (sqrt(2 pi) sigma_e q lambda)``::
     log p_k = log(1 + C * sum_{edge pixels m on the line} exp(-z_m^2 / (2 sigma_e^2)))
 
 Covered points, points outside the image and points of laterals shorter than
-``min_length`` pixels contribute ``log 1 = 0``. For every observation the table
-``log p`` of every pixel and orientation is computed once (shifted sums of the edge map, one
-per tap) and memoised in ``observation.cache``, so a sample point costs one gather.
+``min_length`` pixels contribute ``log 1 = 0``. For every observation the array
+of Gaussian-weighted edge counts of every pixel and orientation is computed once (each edge
+pixel scattered along every orientation's taps) and memoised in ``observation.cache``, so a
+sample point costs one gather and one ``log1p``.
 
 Silhouette term (:class:`SilhouetteLikelihood`)
 -----------------------------------------------
@@ -112,42 +113,101 @@ def _owner_mask(depth: np.ndarray) -> np.ndarray:
 
 
 def _edge_lines(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Line coefficients of the 4 quad edges: ``cross = A x + B y + C``, each ``(..., 4)``.
+    """Oriented edge lines of convex quads: ``A x + B y + C > 0`` on all 4 edges = inside.
 
-    ``cross`` is the z-component of ``(q1 - q0) x (p - q0)`` for the edge ``q0 -> q1``.
+    ``quads (..., 4, 2)`` -> ``A, B, C`` each ``(..., 4)``: the cross product
+    ``(q1 - q0) x (p - q0)`` of each edge ``q0 -> q1``, times the quad's orientation sign
+    (so a degenerate, zero-area quad contains nothing).
     """
     q0 = quads
-    q1 = np.roll(quads, -1, axis=-2)
+    q1 = quads[..., [1, 2, 3, 0], :]
     ex, ey = q1[..., 0] - q0[..., 0], q1[..., 1] - q0[..., 1]
-    return -ey, ex, ey * q0[..., 0] - ex * q0[..., 1]
+    area2 = (q0[..., 0] * q1[..., 1] - q1[..., 0] * q0[..., 1]).sum(axis=-1, keepdims=True)
+    sign = np.sign(area2)
+    return -ey * sign, ex * sign, (ey * q0[..., 0] - ex * q0[..., 1]) * sign
 
 
-def _inside_quad_scalar(x: float, y: float, quad: np.ndarray) -> bool:
-    """Per-point strict inside test of a convex quad, the arithmetic of :func:`_edge_lines`."""
-    pos = neg = True
+def _clip_interval_scalar(
+    ax: float, ay: float, bx: float, by: float, quad: np.ndarray
+) -> tuple[float, float, bool]:
+    """Per-line version of the clipping in :meth:`ProjectedStates.covered` (same arithmetic).
+
+    Returns ``(lo, hi, empty)``: the fractions ``f`` of the segment ``a -> b`` strictly
+    inside ``quad`` form the open interval ``(lo, hi)`` (unless ``empty``).
+    """
+    xs = [float(v) for v in quad[:, 0]]
+    ys = [float(v) for v in quad[:, 1]]
+    area2 = 0.0
     for c in range(4):
-        q0, q1 = quad[c], quad[(c + 1) % 4]
-        ex, ey = float(q1[0] - q0[0]), float(q1[1] - q0[1])
-        cross = -ey * x + ex * y + (ey * float(q0[0]) - ex * float(q0[1]))
-        pos = pos and cross > 0
-        neg = neg and cross < 0
-    return pos or neg
+        area2 += xs[c] * ys[(c + 1) % 4] - xs[(c + 1) % 4] * ys[c]
+    sign = float(np.sign(area2))
+    lo, hi, empty = 0.0, 1.0, False
+    for c in range(4):
+        ex, ey = xs[(c + 1) % 4] - xs[c], ys[(c + 1) % 4] - ys[c]
+        la, lb, lc = -ey * sign, ex * sign, (ey * xs[c] - ex * ys[c]) * sign
+        ca = la * ax + lb * ay + lc
+        cb = la * bx + lb * by + lc
+        slope = cb - ca
+        if slope > 0:
+            lo = max(lo, -ca / slope)
+        elif slope < 0:
+            hi = min(hi, -ca / slope)
+        elif ca <= 0:
+            empty = True
+    return lo, hi, empty
+
+
+def _fraction_range(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``k`` with ``lo < (k + 0.5) / n < hi``: ``k_lo..k_hi`` (possibly empty)."""
+    k_lo = np.floor(lo * n - 0.5) + 1.0
+    k_hi = np.ceil(hi * n - 0.5) - 1.0
+    return np.maximum(k_lo, 0.0), np.minimum(k_hi, n - 1.0)
 
 
 def _owns(depth: np.ndarray, l: int, l2: int) -> bool:
     return bool(depth[l2] > depth[l] or (depth[l2] == depth[l] and l2 > l))
 
 
+def _covering_intervals(
+    ax: float, ay: float, bx: float, by: float, quads: np.ndarray, depth: np.ndarray, l: int
+) -> list[tuple[float, float]]:
+    """Reference helper: clipped intervals of segment ``a -> b`` of link ``l`` in every
+    patch that owns pixels over ``l`` (one hypothesis, plain loops)."""
+    out = []
+    for l2 in range(quads.shape[0]):
+        if l2 != l and _owns(depth, l, l2):
+            lo, hi, empty = _clip_interval_scalar(ax, ay, bx, by, quads[l2])
+            if not empty:
+                out.append((lo, hi))
+    return out
+
+
+def _ranges(intervals: list[tuple[float, float]], n: int) -> list[tuple[int, int]]:
+    """Reference helper: point index ranges ``k_lo..k_hi`` inside each open interval."""
+    out = []
+    for lo, hi in intervals:
+        k_lo = max(math.floor(lo * n - 0.5) + 1.0, 0.0)
+        k_hi = min(math.ceil(hi * n - 0.5) - 1.0, n - 1.0)
+        out.append((int(k_lo), int(k_hi)))
+    return out
+
+
 @dataclass
 class ProjectedStates:
     """Projected hypotheses plus lazily computed shared geometry.
+
+    Point sets are organised in *lines*: each link carries ``n_lines`` segments ``a -> b``
+    with ``n_per`` points at fractions ``(k + 0.5) / n_per`` along each (the laterals' sample
+    points; the rows of a patch's quadrature grid). That structure lets the coverage test
+    find, per covering pair, the candidate points of a line by clipping the segment to the
+    covering patch's bounding box (a slab test), instead of testing every point.
 
     Attributes
     ----------
     projection
         The :class:`hand.kinematics.Projection` of the N states.
     cache
-        Per-batch memo (e.g. the covering pairs), shared by the likelihood terms.
+        Per-batch memo (covering pairs, boxes, edge lines, term points), shared by terms.
     """
 
     projection: Any
@@ -155,29 +215,30 @@ class ProjectedStates:
     _points: dict = field(default_factory=dict, repr=False)
     _hidden: dict = field(default_factory=dict, repr=False)
 
-    def add_points(self, key: Any, x: np.ndarray, y: np.ndarray) -> None:
-        """Register a point set ``x, y`` ``(N, L, S)`` whose coverage :meth:`hidden` reports.
+    def add_points(
+        self, key: Any, x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray
+    ) -> None:
+        """Register a point set for :meth:`hidden`.
 
-        Registering every term's points before asking lets one :meth:`covered` pass serve
-        them all (what :class:`CombinedLikelihood` does).
+        Parameters
+        ----------
+        key
+            Any hashable name.
+        x, y
+            ``(N, L, n_lines, n_per)`` point coordinates; point ``k`` of a line lies at
+            fraction ``(k + 0.5) / n_per`` of the segment ``a -> b`` (up to rounding).
+        a, b
+            ``(N, L, n_lines, 2)`` segment ends.
         """
         if key not in self._points:
-            self._points[key] = (x, y)
+            self._points[key] = (x, y, a, b)
 
     def hidden(self, key: Any) -> np.ndarray:
-        """Coverage ``(N, L, S)`` of the point set registered under ``key``."""
+        """Coverage ``(N, L, n_lines, n_per)`` of the point set registered under ``key``."""
         if key not in self._hidden:
-            todo = [k for k in self._points if k not in self._hidden]
-            if key not in todo:
+            if key not in self._points:
                 raise KeyError(f"no point set registered under {key!r}")
-            xs = np.concatenate([self._points[k][0] for k in todo], axis=2)
-            ys = np.concatenate([self._points[k][1] for k in todo], axis=2)
-            cov = self.covered(xs, ys)
-            start = 0
-            for k in todo:
-                size = self._points[k][0].shape[2]
-                self._hidden[k] = cov[:, :, start : start + size]
-                start += size
+            self._hidden[key] = self.covered(*self._points[key])
         return self._hidden[key]
 
     @property
@@ -202,41 +263,55 @@ class ProjectedStates:
             self.cache["pairs"] = np.nonzero(meet)
         return self.cache["pairs"]
 
-    def covered(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Which points ``(x, y)``, each ``(N, L, S)`` (S points per link), a covering patch hides.
+    def _lines(self) -> tuple[np.ndarray, ...]:
+        """Edge-line coefficients ``(4, N*L)`` each (one row per quad edge)."""
+        if "lines" not in self.cache:
+            nl = self.projection.quads.shape[0] * self.projection.quads.shape[1]
+            self.cache["lines"] = tuple(
+                np.ascontiguousarray(c.reshape(nl, 4).T) for c in _edge_lines(self.projection.quads)
+            )
+        return self.cache["lines"]
 
-        Two stages: the covering patch's bounding box (strict), then its four edges, both only
-        for the candidate (pair, point) combinations that survive.
+    def covered(self, x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Which points of a line-organised set (see :meth:`add_points`) a covering patch hides.
+
+        Point ``k`` of a line ``a -> b`` is covered when its fraction ``(k + 0.5) / n_per``
+        lies strictly inside the interval where the segment crosses a covering patch (the
+        segment clipped to the convex quad, Cyrus-Beck). Only covered points are expanded.
         """
         n, l, l2 = self.covering_pairs()
-        nl, sp = x.shape[0] * x.shape[1], x.shape[2]
-        out = np.zeros(nl * sp, dtype=bool)
-        if n.size:
-            n_links = x.shape[1]
-            own = n * n_links + l  # flat (pose, link) rows
-            cov = n * n_links + l2
-            x0, x1, y0, y1 = (b.reshape(nl)[cov, None] for b in self._boxes())
-            px = np.take(x.reshape(nl, sp), own, axis=0)  # (P, S)
-            py = np.take(y.reshape(nl, sp), own, axis=0)
-            cand = (px > x0) & (px < x1) & (py > y0) & (py < y1)
-            idx = np.flatnonzero(cand)
-            if idx.size:
-                pair = idx // sp
-                if "lines" not in self.cache:  # (4, N*L) each: one row per quad edge
-                    lines = _edge_lines(self.projection.quads)
-                    self.cache["lines"] = tuple(
-                        np.ascontiguousarray(c.reshape(nl, 4).T) for c in lines
-                    )
-                rows = cov[pair]
-                cx, cy = px.ravel()[idx], py.ravel()[idx]
-                pos = neg = None
-                for a, b, c in zip(*self.cache["lines"], strict=True):
-                    cross = a[rows] * cx + b[rows] * cy + c[rows]
-                    p_, n_ = cross > 0, cross < 0
-                    pos = p_ if pos is None else pos & p_
-                    neg = n_ if neg is None else neg & n_
-                inside = pos | neg
-                out[own[pair[inside]] * sp + idx[inside] % sp] = True
+        nn, nlk, n_lines, n_per = x.shape
+        out = np.zeros(x.size, dtype=bool)
+        if n.size == 0:
+            return out.reshape(x.shape)
+        own = n * nlk + l  # flat (pose, link) rows
+        cov = n * nlk + l2
+        a2 = a.reshape(nn * nlk, n_lines, 2)[own]  # (P, n_lines, 2)
+        b2 = b.reshape(nn * nlk, n_lines, 2)[own]
+        ax, ay, bx, by = a2[..., 0], a2[..., 1], b2[..., 0], b2[..., 1]
+        lo = np.zeros(ax.shape)
+        hi = np.ones(ax.shape)
+        empty = np.zeros(ax.shape, dtype=bool)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for la, lb, lc in zip(*self._lines(), strict=True):
+                la, lb, lc = la[cov, None], lb[cov, None], lc[cov, None]
+                ca = la * ax + lb * ay + lc
+                cb = la * bx + lb * by + lc
+                slope = cb - ca
+                r = -ca / slope
+                lo = np.where(slope > 0, np.maximum(lo, r), lo)
+                hi = np.where(slope < 0, np.minimum(hi, r), hi)
+                empty |= (slope == 0) & (ca <= 0)
+        k_lo, k_hi = _fraction_range(lo, hi, n_per)
+        count = np.where(empty, 0, np.maximum(k_hi - k_lo + 1.0, 0.0)).astype(np.int64).ravel()
+        total = int(count.sum())
+        if total == 0:
+            return out.reshape(x.shape)
+        # ragged expansion of the covered points into flat indices
+        seg = np.repeat(np.arange(count.size), count)
+        start = np.cumsum(count) - count
+        k = np.arange(total) - start[seg] + k_lo.ravel().astype(np.int64)[seg]
+        out[(own[seg // n_lines] * n_lines + seg % n_lines) * n_per + k] = True
         return out.reshape(x.shape)
 
 
@@ -381,26 +456,33 @@ class EdgeLikelihood(_ProjectedLikelihood):
 
     @property
     def _cache_key(self) -> tuple:
-        return ("EdgeLikelihood.table", self.window, self.sigma_e, self.gain, self.n_orient)
+        return ("EdgeLikelihood.response", self.window, self.sigma_e, self.n_orient)
 
-    def table(self, observation: Any) -> np.ndarray:
-        """``(n_orient, H, W)`` of ``log p_k`` for a point in each pixel, memoised per frame."""
+    def response(self, observation: Any) -> np.ndarray:
+        """``(n_orient, H, W)``: for a point in each pixel, ``sum_m exp(-z_m^2 / 2 sigma_e^2)``.
+
+        The Gaussian-weighted count of edge pixels on the point's search line; ``log p_k =
+        log(1 + gain * response)``. Memoised in ``observation.cache``. Built by scattering
+        every edge pixel's contribution along each orientation's taps (``np.bincount``), so
+        the cost grows with the number of edge pixels, not the image size.
+        """
         cache = _obs_cache(observation)
         key = self._cache_key
         if key in cache:
             return cache[key]
         edges = _image_field(observation, "edges").astype(bool)
         h, w = edges.shape
-        pad = int(math.ceil(self.window * math.sqrt(2.0))) + 1
-        e = np.zeros((h + 2 * pad, w + 2 * pad))
-        e[pad : pad + h, pad : pad + w] = edges
-        out = np.empty((self.n_orient, h, w))
+        ey, ex = np.nonzero(edges)
+        out = np.empty((self.n_orient, h * w))
         for o, (dx, dy, wt) in enumerate(self._taps):
-            acc = out[o]
-            acc[:] = 0.0
-            for ox, oy, g in zip(dx.tolist(), dy.tolist(), wt.tolist(), strict=True):
-                acc += g * e[pad + oy : pad + oy + h, pad + ox : pad + ox + w]
-        np.log1p(self.gain * out, out=out)
+            # an edge at (ey, ex) is on the line of pixel (ey - dy, ex - dx) at offset z
+            ty = ey[:, None] - dy[None, :]
+            tx = ex[:, None] - dx[None, :]
+            ok = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
+            out[o] = np.bincount(
+                (ty * w + tx)[ok], weights=np.broadcast_to(wt, ty.shape)[ok], minlength=h * w
+            )
+        out = out.reshape(self.n_orient, h, w)
         cache[key] = out
         return out
 
@@ -424,9 +506,11 @@ class EdgeLikelihood(_ProjectedLikelihood):
     def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
         key = ("edge_points", id(self))
         if key not in batch.cache:
-            x, y, orient, ok = self.sample_points(batch.projection.quads)
-            n, l, _, k = x.shape
-            batch.add_points(("edge", id(self)), x.reshape(n, l, 2 * k), y.reshape(n, l, 2 * k))
+            q = batch.projection.quads
+            x, y, orient, ok = self.sample_points(q)
+            starts = q[:, :, [a for a, _ in _LATERALS]]
+            ends = q[:, :, [b for _, b in _LATERALS]]
+            batch.add_points(("edge", id(self)), x, y, starts, ends)
             batch.cache[key] = (x, y, orient, ok)
         return batch.cache[key]
 
@@ -445,14 +529,14 @@ class EdgeLikelihood(_ProjectedLikelihood):
             ``(N, L_sel, 2, K)`` bool: inside the image, on a long-enough lateral, not
             covered by a nearer patch (``L_sel`` = the sampled links).
         flat
-            ``(N, L_sel, 2, K)`` int: flat index into :meth:`table` (clipped where invalid).
+            ``(N, L_sel, 2, K)`` int: flat index into :meth:`response` (clipped where invalid).
         """
         h, w = image_shape
         x, y, orient, ok = self._points(batch)
         hidden = batch.hidden(("edge", id(self)))
         sel = self.links
         x, y, orient, ok = x[:, sel], y[:, sel], orient[:, sel], ok[:, sel]
-        hidden = hidden[:, sel].reshape(x.shape)
+        hidden = hidden[:, sel]
         px = np.floor(x + 0.5).astype(np.int64)
         py = np.floor(y + 0.5).astype(np.int64)
         valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~hidden & ok[..., None]
@@ -461,9 +545,12 @@ class EdgeLikelihood(_ProjectedLikelihood):
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Edge log likelihood ``(N,)`` of projected hypotheses."""
-        table = self.table(observation)
-        valid, flat = self.counted(batch, table.shape[1:])
-        return np.where(valid, table.ravel()[flat], 0.0).sum(axis=(1, 2, 3))
+        resp = self.response(observation)
+        valid, flat = self.counted(batch, resp.shape[1:])
+        vals = resp.ravel()[flat]
+        vals *= self.gain
+        np.log1p(vals, out=vals)
+        return np.where(valid, vals, 0.0).sum(axis=(1, 2, 3))
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
@@ -489,16 +576,13 @@ class EdgeLikelihood(_ProjectedLikelihood):
                     o = int(math.floor(math.atan2(vx, -vy) / step + 0.5)) % self.n_orient
                     dx, dy, wt = self._taps[o]
                     bx, by = float(quads[l, b_i, 0]), float(quads[l, b_i, 1])
-                    for f in self._fractions.tolist():
+                    cover = _covering_intervals(ax, ay, bx, by, quads, depth, l)
+                    for k, f in enumerate(self._fractions.tolist()):
                         x, y = (1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by
                         px, py = math.floor(x + 0.5), math.floor(y + 0.5)
                         if not (0 <= px < w and 0 <= py < h):
                             continue
-                        if any(
-                            _owns(depth, l, l2) and _inside_quad_scalar(x, y, quads[l2])
-                            for l2 in range(quads.shape[0])
-                            if l2 != l
-                        ):
+                        if any(k_lo <= k <= k_hi for k_lo, k_hi in _ranges(cover, self.n_samples)):
                             continue
                         s = 0.0
                         for ox, oy, g in zip(dx.tolist(), dy.tolist(), wt.tolist(), strict=True):
@@ -562,31 +646,45 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         self.blur = float(blur)
         u = (np.arange(nu) + 0.5) / nu
         v = (np.arange(nv) + 0.5) / nv
-        uu, vv = np.meshgrid(u, v, indexing="ij")
+        vv, uu = np.meshgrid(v, u, indexing="ij")  # v-major: each row of the grid is a line
         u, v = uu.ravel(), vv.ravel()  # (G,)
+        rows = (np.arange(nv) + 0.5) / nv
+        # ends of the grid rows (u = 0 and u = 1) as corner weights (nv, 4)
+        self._w_row_a = np.stack([1 - rows, rows, 0 * rows, 0 * rows], axis=1)
+        self._w_row_b = np.stack([0 * rows, 0 * rows, rows, 1 - rows], axis=1)
         # corner weights (G, 4) of P(u, v) and of its two partial derivatives
         self._w_point = np.stack([(1 - u) * (1 - v), (1 - u) * v, u * v, u * (1 - v)], axis=1)
         self._w_du = np.stack([-(1 - v), -v, v, 1 - v], axis=1)
         self._w_dv = np.stack([-(1 - u), 1 - u, u, -u], axis=1)
 
     def quadrature(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Quadrature points ``x, y`` ``(N, L, G)`` and area weights ``(N, L, G)`` per patch.
+        """Quadrature points ``x, y`` and area weights, each ``(N, L, n_v, n_u)``.
 
         Bilinear map ``P(u, v) = (1-u)((1-v) c0 + v c1) + u((1-v) c3 + v c2)`` (u along the
-        link, v from the left to the right lateral); weight ``|det dP/d(u, v)| / G``.
+        link, v from the left to the right lateral); weight ``|det dP/d(u, v)| / G``. Each
+        grid row (fixed v) is a line along the link.
         """
+        n, l = quads.shape[:2]
+        nu, nv = self.grid
         x, y = _combine(quads, self._w_point)
         dux, duy = _combine(quads, self._w_du)
         dvx, dvy = _combine(quads, self._w_dv)
         det = np.abs(dux * dvy - duy * dvx)
         det *= 1.0 / self._w_point.shape[0]
-        return x, y, det
+        shape = (n, l, nv, nu)
+        return x.reshape(shape), y.reshape(shape), det.reshape(shape)
+
+    def row_ends(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Ends (u = 0 and u = 1) of the quadrature grid rows, ``(N, L, n_v, 2)`` each."""
+        ax, ay = _combine(quads, self._w_row_a)
+        bx, by = _combine(quads, self._w_row_b)
+        return np.stack([ax, ay], axis=-1), np.stack([bx, by], axis=-1)
 
     def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
         key = ("area_points", id(self))
         if key not in batch.cache:
             x, y, wt = self.quadrature(batch.projection.quads)
-            batch.add_points(("area", id(self)), x, y)
+            batch.add_points(("area", id(self)), x, y, *self.row_ends(batch.projection.quads))
             batch.cache[key] = (x, y, wt)
         return batch.cache[key]
 
@@ -614,11 +712,11 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         py = np.floor(y + 0.5).astype(np.int64)
         keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.hidden(("area", id(self)))
         wt = np.where(keep, wt, 0.0)
-        area = wt.sum(axis=(1, 2))
+        area = wt.sum(axis=(1, 2, 3))
         if self.mode == "area":
             return area, np.zeros_like(area)
         s = img[np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)]
-        return area, (wt * s).sum(axis=(1, 2))
+        return area, (wt * s).sum(axis=(1, 2, 3))
 
     def _score(self, area: np.ndarray, inter: np.ndarray, a_img: float) -> np.ndarray:
         if self.mode == "area":
@@ -638,24 +736,26 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         img, a_img = self._silhouette(observation)
         h, w = img.shape
         out = np.zeros(proj.quads.shape[0])
-        x_all, y_all, wt_all = self.quadrature(proj.quads)
+        x_all, y_all, wt_all = self.quadrature(proj.quads)  # (N, L, n_v, n_u)
+        row_a, row_b = self.row_ends(proj.quads)
+        nu, nv = self.grid
         for n in range(proj.quads.shape[0]):
             quads, depth = proj.quads[n], proj.depth[n]
             area = inter = 0.0
             for l in range(quads.shape[0]):
-                for g in range(x_all.shape[2]):
-                    x, y = float(x_all[n, l, g]), float(y_all[n, l, g])
-                    px, py = math.floor(x + 0.5), math.floor(y + 0.5)
-                    if not (0 <= px < w and 0 <= py < h):
-                        continue
-                    if any(
-                        _owns(depth, l, l2) and _inside_quad_scalar(x, y, quads[l2])
-                        for l2 in range(quads.shape[0])
-                        if l2 != l
-                    ):
-                        continue
-                    area += wt_all[n, l, g]
-                    inter += wt_all[n, l, g] * img[py, px]
+                for j in range(nv):
+                    ax, ay = float(row_a[n, l, j, 0]), float(row_a[n, l, j, 1])
+                    bx, by = float(row_b[n, l, j, 0]), float(row_b[n, l, j, 1])
+                    ranges = _ranges(_covering_intervals(ax, ay, bx, by, quads, depth, l), nu)
+                    for i in range(nu):
+                        x, y = float(x_all[n, l, j, i]), float(y_all[n, l, j, i])
+                        px, py = math.floor(x + 0.5), math.floor(y + 0.5)
+                        if not (0 <= px < w and 0 <= py < h):
+                            continue
+                        if any(k_lo <= i <= k_hi for k_lo, k_hi in ranges):
+                            continue
+                        area += wt_all[n, l, j, i]
+                        inter += wt_all[n, l, j, i] * img[py, px]
             out[n] = self._score(np.array(area), np.array(inter), a_img)
         return out
 

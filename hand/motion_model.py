@@ -13,8 +13,8 @@ written with ``repr``, the shortest form that round-trips). Parameters are round
 
 Examples
 --------
->>> import hand
->>> m = hand.NaturalMotionModel.default()
+>>> from hand.motion_model import NaturalMotionModel
+>>> m = NaturalMotionModel.default()
 >>> theta = m.to_joint_angles(m.bases[:2])
 >>> np.allclose(m.to_configuration(theta), m.bases[:2])
 True
@@ -348,9 +348,14 @@ class NaturalMotionModel:
         bases = np.array(data["bases"], dtype=float)
         g = nx.Graph()
         g.add_nodes_from(range(bases.shape[0]))
-        for row in data["edges"]:
-            i, j, count, mst = row
-            g.add_edge(int(i), int(j), count=int(count), mst=bool(mst))
+        for n, row in enumerate(data["edges"]):
+            try:
+                i, j, count, mst = row
+                g.add_edge(int(i), int(j), count=int(count), mst=bool(mst))
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{source}: field 'edges'[{n}] must be [i, j, count, mst], got {row!r}"
+                ) from None
         try:
             return cls(
                 mean=np.array(data["mean"], dtype=float),

@@ -24,9 +24,9 @@ The raw mask is cleaned by a binary opening and closing with a disk of radius
 Examples
 --------
 >>> frame = np.zeros((60, 80, 3), np.uint8); frame[20:40, 30:50] = (222, 170, 138)
->>> obs = ObservationPipeline().process(frame)
+>>> obs = ObservationPipeline().process(frame)  # the opening rounds the square's corners
 >>> obs.image_shape, int(obs.silhouette.sum()), bool(obs.edges.any())
-((60, 80), 400, True)
+((60, 80), 396, True)
 """
 
 from __future__ import annotations
@@ -164,8 +164,9 @@ class ObservationPipeline:
             raise ValueError("segmentation='background' needs a background image")
         if otsu_foreground not in ("bright", "dark"):
             raise ValueError(f"otsu_foreground must be 'bright' or 'dark', got {otsu_foreground!r}")
-        for name, box in (("skin_cb", skin_cb), ("skin_cr", skin_cr),
-                          ("skin_saturation", skin_saturation), ("skin_value", skin_value)):  # fmt: skip
+        boxes = {"skin_cb": skin_cb, "skin_cr": skin_cr, "skin_saturation": skin_saturation,
+                 "skin_value": skin_value}  # fmt: skip
+        for name, box in boxes.items():
             if len(box) != 2 or box[0] > box[1]:
                 raise ValueError(f"{name} must be (min, max) with min <= max, got {box}")
         self.edge_sigma = float(edge_sigma)

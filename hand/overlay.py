@@ -110,9 +110,7 @@ def draw_projection(
     return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
 
-def overlay_sequence(
-    frames: np.ndarray, proj: Projection, **kwargs: object
-) -> np.ndarray:
+def overlay_sequence(frames: np.ndarray, proj: Projection, **kwargs: object) -> np.ndarray:
     """Draw pose t of ``proj`` on frame t for every frame: (T, H', W', 3) uint8."""
     frames = np.asarray(frames)
     if frames.shape[0] != proj.n_poses:

@@ -140,7 +140,9 @@ class LinkSpec(BaseModel):
     def _check(self) -> LinkSpec:
         where = f"link {self.name!r}"
         if not math.isfinite(self.length) or self.length <= 0:
-            raise ValueError(f"{where}: field 'length' must be a positive number, got {self.length}")
+            raise ValueError(
+                f"{where}: field 'length' must be a positive number, got {self.length}"
+            )
         for field in ("width_base", "width_tip"):
             value = getattr(self, field)
             if value is not None and (not math.isfinite(value) or value < 0):

@@ -510,6 +510,8 @@ class ParticleFilter:
         if isinstance(observations, np.ndarray):
             if observations.ndim == 0:
                 raise ValueError("observations must have a leading frame axis, got a scalar")
+            if observations.shape[0] == 0:
+                raise ValueError("observations must contain at least one frame")
             if is_numeric_array(observations):
                 bad = ~np.isfinite(observations.reshape(observations.shape[0], -1)).all(axis=1)
                 if bad.any():

@@ -144,3 +144,15 @@ def test_projection_helpers():
     assert sub.n_poses == 2 and sub.link_names == proj.link_names
     with pytest.raises(KeyError, match="unknown link"):
         proj.link_index("wrist")
+
+
+def test_projection_checks_shapes_and_fills_defaults():
+    from hand.kinematics import Projection
+
+    quads = np.zeros((2, 3, 4, 2))
+    p = Projection(quads=quads, front=np.ones((2, 3), bool), depth=np.zeros((2, 3)),
+                   base=np.zeros((2, 3, 2)), tip=np.zeros((2, 3, 2)))  # fmt: skip
+    assert p.link_names == ("link0", "link1", "link2") and (p.facing == 1).all()
+    with pytest.raises(ValueError, match=r"Projection.depth must have shape \(2, 3\)"):
+        Projection(quads=quads, front=np.ones((2, 3), bool), depth=np.zeros(2),
+                   base=np.zeros((2, 3, 2)), tip=np.zeros((2, 3, 2)))  # fmt: skip

@@ -3,11 +3,11 @@
 import imageio.v3 as iio
 import numpy as np
 import pytest
-from skimage.draw import polygon
 
 from hand.hand_model import cardboard_hand, named_pose
 from hand.kinematics import ArticulatedModel
 from hand.overlay import draw_projection, overlay_sequence, save_gif, save_png
+from hand.render import render_labels
 
 
 @pytest.fixture(scope="module")
@@ -16,22 +16,21 @@ def proj():
     return model.project(np.stack([named_pose("open"), named_pose("fist")]), [160, 120])
 
 
-def mean_colour(img, quad):
-    c = quad.mean(axis=0)
-    rr, cc = polygon((quad[:, 1] - c[1]) * 0.5 + c[1], (quad[:, 0] - c[0]) * 0.5 + c[0])
-    return img[rr, cc].astype(float).mean(axis=0)
-
-
 def test_front_green_back_red(proj):
-    img = draw_projection(None, proj, 1)
-    back = proj.link_names.index("middle_middle")
-    assert not proj.front[1, back]
-    r, g, _ = mean_colour(img, proj.quads[1, back])
-    assert r > g + 30
-    palm = mean_colour(img, proj.quads[1, 0])
-    assert palm[1] > palm[0] + 30
-    # untouched background stays white
-    assert (img[5, 5] == 255).all()
+    img = draw_projection(None, proj, 1, fill_alpha=1.0, draw_joints=False)
+    labels = render_labels(proj)[1]
+    back = np.isin(labels, np.flatnonzero(~proj.front[1]))
+    front = np.isin(labels, np.flatnonzero(proj.front[1]))
+    assert back.sum() > 100 and front.sum() > 1000
+    r, g, _ = np.median(img[back].astype(float), axis=0)
+    assert r > g + 100  # nearer patches drawn last: owners' colours show
+    r, g, _ = np.median(img[front].astype(float), axis=0)
+    assert g > r + 100
+    assert (img[5, 5] == 255).all()  # untouched background stays white
+    # translucent fills let the frame show through
+    frame = np.zeros((240, 320, 3), np.uint8)
+    soft = draw_projection(frame, proj, 0, fill_alpha=0.3)
+    assert 0 < soft[labels == 0].mean() < 120
 
 
 def test_save_png_gif_and_sequence(tmp_path, proj):

@@ -19,9 +19,15 @@ from hand.spec import load_spec
 def quads_projection(quads, depth):
     quads = np.asarray(quads, dtype=float)
     n, L = quads.shape[:2]
-    return Projection(quads=quads, front=np.ones((n, L), bool), depth=np.asarray(depth, float),
-                      base=quads[:, :, :2].mean(2), tip=quads[:, :, 2:].mean(2),
-                      facing=np.ones((n, L)), link_names=tuple(f"l{i}" for i in range(L)))  # fmt: skip
+    return Projection(
+        quads=quads,
+        front=np.ones((n, L), bool),
+        depth=np.asarray(depth, float),
+        base=quads[:, :, :2].mean(2),
+        tip=quads[:, :, 2:].mean(2),
+        facing=np.ones((n, L)),
+        link_names=tuple(f"l{i}" for i in range(L)),
+    )
 
 
 def box(x0, y0, x1, y1):

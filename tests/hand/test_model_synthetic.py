@@ -90,8 +90,9 @@ def test_background_subtraction_and_grey_frames(spec):
     bg = ObservationPipeline(segmentation="background", background=r.background)
     assert iou(bg.process(f.image).silhouette, f.silhouette) > 0.85
     grey = f.image.mean(axis=2).astype(np.uint8)
-    obs = ObservationPipeline(segmentation="background",
-                              background=r.background.mean(axis=2).astype(np.uint8)).process(grey)
+    obs = ObservationPipeline(
+        segmentation="background", background=r.background.mean(axis=2).astype(np.uint8)
+    ).process(grey)
     assert iou(obs.silhouette, f.silhouette) > 0.6 and obs.edges.any()
     with pytest.raises(ValueError, match="needs a colour"):
         ObservationPipeline(segmentation="skin").process(grey)

@@ -105,6 +105,11 @@ def test_load_errors_name_file_and_field(small_model, tmp_path):
     with pytest.raises(KeyError, match=r"b\.json: missing field 'bases'"):
         NaturalMotionModel.load(tmp_path / "b.json")
     data = small_model.to_dict()
+    data["edges"][2] = [0, 1]
+    (tmp_path / "e.json").write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=r"e\.json: field 'edges'\[2\]"):
+        NaturalMotionModel.load(tmp_path / "e.json")
+    data = small_model.to_dict()
     data["edges"] = data["edges"][:1]  # disconnected graph
     (tmp_path / "g.json").write_text(json.dumps(data))
     with pytest.raises(ValueError, match=r"g\.json: .*connected"):

@@ -117,9 +117,10 @@ def test_hidden_finger_moving_does_not_change_the_score(setup):
     # the middle fingertip is entirely behind its middle phalanx in all these poses
     dense = SilhouetteLikelihood(setup.model, setup.space, grid=(20, 10))
     batch = setup.edge.project(x)
-    qx, qy, _ = dense.quadrature(batch.projection.quads)
+    quads = batch.projection.quads
+    qx, qy, _ = dense.quadrature(quads)
     tip = setup.model.link_names.index("middle_distal")
-    assert batch.covered(qx, qy)[:, tip].all()
+    assert batch.covered(qx, qy, *dense.row_ends(quads))[:, tip].all()
     for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
         s = lik.log_likelihood(x, obs)
         np.testing.assert_allclose(s, s[0], rtol=0, atol=1e-9)
@@ -139,7 +140,7 @@ def test_occluded_points_contribute_nothing():
     # An edge map full of edges: away from the border every point of one orientation scores
     # the same positive value, so the score is a sum over the visible points only.
     obs = SimpleNamespace(edges=np.ones((240, 320), bool), silhouette=None, cache={})
-    table = edge.table(obs)
+    table = np.log1p(edge.gain * edge.response(obs))
     inner = table[:, 20:-20, 20:-20]
     assert np.ptp(inner, axis=(1, 2)).max() < 1e-12 and inner.min() > 0
     ex, ey, orient, ok = edge.sample_points(batch.projection.quads)
@@ -173,12 +174,22 @@ def test_line_taps_cover_the_window_once():
     assert dx.tolist() == [-3, -2, -1, 0, 1, 2, 3] and not dy.any()
 
 
-def test_table_is_memoised_per_observation(setup):
+def test_response_is_memoised_per_observation_and_matches_its_definition(setup):
     theta, obs = setup.frames[0]
-    t1 = setup.edge.table(obs)
-    assert setup.edge.table(obs) is t1
+    r1 = setup.edge.response(obs)
+    assert setup.edge.response(obs) is r1
     other = EdgeLikelihood(setup.model, setup.space, sigma_e=3.0)
-    assert other.table(obs) is not t1
+    assert other.response(obs) is not r1
+    # a few pixels by the definition: Gaussian-weighted edge pixels on the digital line
+    rng = np.random.default_rng(8)
+    h, w = obs.edges.shape
+    for _ in range(30):
+        o, y, x = rng.integers(16), rng.integers(h), rng.integers(w)
+        dx, dy, wt = line_taps(o * np.pi / 16, setup.edge.window, setup.edge.sigma_e)
+        qy, qx = y + dy, x + dx
+        ok = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
+        expected = (wt[ok] * obs.edges[qy[ok], qx[ok]]).sum()
+        assert r1[o, y, x] == pytest.approx(expected, abs=1e-12)
 
 
 def test_same_likelihood_serves_the_configuration_space(setup):

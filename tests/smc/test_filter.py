@@ -12,8 +12,13 @@ M4 = model_4d()
 
 
 def _pf(model=M4, **kw):
-    args = dict(initial=model.initial, prior=model.prior, likelihood=model.likelihood,
-                n_particles=200, seed=3)
+    args = dict(
+        initial=model.initial,
+        prior=model.prior,
+        likelihood=model.likelihood,
+        n_particles=200,
+        seed=3,
+    )
     args.update(kw)
     return smc.ParticleFilter(**args)
 
@@ -27,7 +32,11 @@ def test_issue_example_runs_exactly_as_written():
         proposal=smc.BootstrapProposal(),
         likelihood=smc.LinearGaussianLikelihood(H, R),
         resampler=smc.SystematicResampler(),
-        n_particles=1000, weighting="standard", ess_threshold=0.5, seed=0)
+        n_particles=1000,
+        weighting="standard",
+        ess_threshold=0.5,
+        seed=0,
+    )
     observations = np.random.default_rng(0).normal(size=(7, 2))
     result = pf.run(observations)
     assert result.means.shape == (7, 2) and result.covs.shape == (7, 2, 2)
@@ -72,14 +81,17 @@ def test_generator_seed_is_used_and_not_replayed():
 @pytest.mark.parametrize("resampler", sorted(smc.RESAMPLERS))
 def test_marginal_equals_bootstrap_when_proposal_is_prior_and_resampling(resampler):
     z = M4.observations[:6]
-    kw = dict(proposal=smc.BootstrapProposal(), resampler=smc.make_resampler(resampler),
-              ess_threshold=1.0)
+    kw = dict(
+        proposal=smc.BootstrapProposal(), resampler=smc.make_resampler(resampler), ess_threshold=1.0
+    )
     std = _pf(weighting="standard", **kw).run(z)
     mar = _pf(weighting="marginal", **kw).run(z)
-    np.testing.assert_allclose(mar.final_particles.log_weights,
-                               std.final_particles.log_weights, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(mar.log_evidence_increments, std.log_evidence_increments,
-                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        mar.final_particles.log_weights, std.final_particles.log_weights, rtol=0, atol=1e-9
+    )
+    np.testing.assert_allclose(
+        mar.log_evidence_increments, std.log_evidence_increments, rtol=0, atol=1e-9
+    )
     np.testing.assert_allclose(mar.means, std.means, rtol=0, atol=1e-9)
 
 
@@ -97,8 +109,9 @@ def test_block_size_does_not_change_the_marginal_weights():
     prop = smc.GaussianRandomWalkProposal(0.3)
     a = _pf(weighting="marginal", proposal=prop, block_size=7).run(z)
     b = _pf(weighting="marginal", proposal=prop, block_size=10_000).run(z)
-    np.testing.assert_allclose(a.final_particles.log_weights, b.final_particles.log_weights,
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        a.final_particles.log_weights, b.final_particles.log_weights, atol=1e-10
+    )
 
 
 def test_marginal_mixture_matches_a_direct_computation():
@@ -131,8 +144,9 @@ def test_step_matches_run_and_exposes_particles():
     ref = _pf().run(z)
     assert [d.frame for d in diags] == list(range(5))
     np.testing.assert_array_equal([d.ess for d in diags], ref.ess)
-    np.testing.assert_array_equal([d.log_evidence_increment for d in diags],
-                                  ref.log_evidence_increments)
+    np.testing.assert_array_equal(
+        [d.log_evidence_increment for d in diags], ref.log_evidence_increments
+    )
     assert diags[-1].log_evidence == pytest.approx(ref.log_evidence)
     np.testing.assert_array_equal(pf.particles.mean, ref.means[-1])
     assert all(d.time_s >= 0 for d in diags)
@@ -169,8 +183,9 @@ def test_arbitrary_observation_objects_reach_the_plugins():
 
     m = model_1d()
     frames = ({"target": float(t)} for t in range(4))  # a generator of dicts
-    pf = smc.ParticleFilter(initial=m.initial, prior=m.prior, likelihood=DictLikelihood(),
-                            n_particles=300, seed=0)
+    pf = smc.ParticleFilter(
+        initial=m.initial, prior=m.prior, likelihood=DictLikelihood(), n_particles=300, seed=0
+    )
     res = pf.run(frames)
     assert res.n_frames == 4 and res.means[-1, 0] > 1.0
 
@@ -188,8 +203,9 @@ def test_duck_typed_plugins_without_inheritance():
         def log_likelihood(self, states, observation):
             return -0.5 * (states[:, 0] - observation) ** 2
 
-    res = smc.ParticleFilter(initial=Init(), prior=Walk(), likelihood=Lik(), n_particles=50,
-                             seed=1).run([0.0, 1.0, 2.0])
+    res = smc.ParticleFilter(
+        initial=Init(), prior=Walk(), likelihood=Lik(), n_particles=50, seed=1
+    ).run([0.0, 1.0, 2.0])
     assert res.means.shape == (3, 1)
     assert isinstance(Lik(), smc.Likelihood) and isinstance(Init(), smc.Initial)
 

@@ -49,8 +49,14 @@ def test_matches_kalman(model, proposal, weighting, resampler, threshold):
     # never resampling degenerates the weights, so that case uses a short horizon
     n_frames = 3 if threshold == 0.0 else 6
     c = compare_to_kalman(
-        MODELS[model], proposal, weighting, resampler, threshold,
-        n_particles=100, n_frames=n_frames, seeds=range(50),
+        MODELS[model],
+        proposal,
+        weighting,
+        resampler,
+        threshold,
+        n_particles=100,
+        n_frames=n_frames,
+        seeds=range(50),
     )
     assert abs(c.evidence_ratio_mean - 1.0) < 3.0 * c.evidence_ratio_se, c
     assert c.bias_z_max < 5.0, c
@@ -69,8 +75,14 @@ def test_evidence_check_detects_the_classic_increment_bug():
     exact = smc.kalman_filter(m.initial, m.prior, m.likelihood, z).log_evidence
     good, bad = [], []
     for seed in range(50):
-        pf = smc.ParticleFilter(initial=m.initial, prior=m.prior, likelihood=m.likelihood,
-                                n_particles=100, ess_threshold=0.0, seed=seed)
+        pf = smc.ParticleFilter(
+            initial=m.initial,
+            prior=m.prior,
+            likelihood=m.likelihood,
+            n_particles=100,
+            ess_threshold=0.0,
+            seed=seed,
+        )
         prev = {"lw": None}
         wrong = []
 

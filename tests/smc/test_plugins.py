@@ -17,18 +17,24 @@ NEW = RNG.normal(size=(5, 4))
 
 def test_prior_densities_match_scipy_and_each_other():
     pair = M.prior.log_density(NEW, OLD)
-    ref = np.array([[multivariate_normal(M.prior.A @ o, M.prior.Q).logpdf(x) for o in OLD]
-                    for x in NEW])
+    ref = np.array(
+        [[multivariate_normal(M.prior.A @ o, M.prior.Q).logpdf(x) for o in OLD] for x in NEW]
+    )
     np.testing.assert_allclose(pair, ref, rtol=1e-10)
-    np.testing.assert_allclose(M.prior.log_density_paired(NEW, OLD[:5]), np.diag(pair[:, :5]),
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        M.prior.log_density_paired(NEW, OLD[:5]), np.diag(pair[:, :5]), rtol=1e-10
+    )
 
 
 def test_pairwise_density_keeps_precision_far_from_origin():
     shift = 1e4
     pair = M.prior.log_density(NEW + shift, OLD + shift / 0.99)
-    ref = np.array([[multivariate_normal(M.prior.A @ o, M.prior.Q).logpdf(x)
-                     for o in OLD + shift / 0.99] for x in NEW + shift])
+    ref = np.array(
+        [
+            [multivariate_normal(M.prior.A @ o, M.prior.Q).logpdf(x) for o in OLD + shift / 0.99]
+            for x in NEW + shift
+        ]
+    )
     np.testing.assert_allclose(pair, ref, rtol=1e-6)
 
 
@@ -36,11 +42,13 @@ def test_random_walk_and_bootstrap_proposal_densities():
     q = smc.GaussianRandomWalkProposal(0.3)
     ref = np.array([[multivariate_normal(o, 0.3 * np.eye(4)).logpdf(x) for o in OLD] for x in NEW])
     np.testing.assert_allclose(q.log_density(NEW, OLD, None, M.prior), ref, rtol=1e-10)
-    np.testing.assert_allclose(q.log_density_paired(NEW, OLD[:5], None, M.prior),
-                               np.diag(ref[:, :5]), rtol=1e-10)
+    np.testing.assert_allclose(
+        q.log_density_paired(NEW, OLD[:5], None, M.prior), np.diag(ref[:, :5]), rtol=1e-10
+    )
     b = smc.BootstrapProposal()
-    np.testing.assert_array_equal(b.log_density(NEW, OLD, None, M.prior),
-                                  M.prior.log_density(NEW, OLD))
+    np.testing.assert_array_equal(
+        b.log_density(NEW, OLD, None, M.prior), M.prior.log_density(NEW, OLD)
+    )
     assert isinstance(q, smc.Proposal) and isinstance(b, smc.Proposal)
     assert isinstance(M.prior, smc.TransitionPrior)
 
@@ -63,7 +71,8 @@ def test_sampling_moments(which):
         mean, cov = M.prior.A @ parent, M.prior.Q
     else:
         x = smc.GaussianRandomWalkProposal([0.1, 0.2, 0.3, 0.4]).propose(
-            np.tile(parent, (n, 1)), None, rng, M.prior)
+            np.tile(parent, (n, 1)), None, rng, M.prior
+        )
         mean, cov = parent, np.diag([0.1, 0.2, 0.3, 0.4])
     np.testing.assert_allclose(x.mean(axis=0), mean, atol=5 * np.sqrt(cov.max() / n) + 1e-3)
     np.testing.assert_allclose(np.cov(x.T), cov, atol=0.02)
@@ -92,8 +101,9 @@ def test_log_math_helpers():
     assert smc.ess_from_log_weights(a) == 0.0
     lw, total = smc.normalise_log_weights(np.log([1.0, 3.0]))
     assert total == pytest.approx(np.log(4.0)) and np.exp(lw).sum() == pytest.approx(1.0)
-    np.testing.assert_allclose(smc.log_sum_exp(np.array([[0.0, -np.inf], [-np.inf, -np.inf]]),
-                                               axis=1), [0.0, -np.inf])
+    np.testing.assert_allclose(
+        smc.log_sum_exp(np.array([[0.0, -np.inf], [-np.inf, -np.inf]]), axis=1), [0.0, -np.inf]
+    )
 
 
 def test_particle_set_validates_shapes():

@@ -92,12 +92,23 @@ def test_plugin_classes_wrap_the_functions(name):
     cls = smc.RESAMPLERS[name]
     w = np.random.default_rng(1).random(30)
     assert isinstance(cls(), smc.Resampler)
-    assert np.array_equal(cls()(w, np.random.default_rng(7)), SCHEMES[name](w, np.random.default_rng(7)))
+    assert np.array_equal(
+        cls()(w, np.random.default_rng(7)), SCHEMES[name](w, np.random.default_rng(7))
+    )
     assert smc.make_resampler(name) == cls()
 
 
-@pytest.mark.parametrize("bad", [np.array([]), np.zeros(3), np.array([0.5, -0.1, 0.6]),
-                                 np.array([0.5, np.nan]), np.array([0.5, np.inf]), np.ones((2, 2))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.array([]),
+        np.zeros(3),
+        np.array([0.5, -0.1, 0.6]),
+        np.array([0.5, np.nan]),
+        np.array([0.5, np.inf]),
+        np.ones((2, 2)),
+    ],
+)
 @pytest.mark.parametrize("name", SCHEMES)
 def test_bad_weights_raise_value_error_naming_weights(name, bad):
     with pytest.raises(ValueError, match="weights"):
@@ -115,8 +126,12 @@ weights_strategy = st.lists(
 
 
 @settings(max_examples=150, deadline=None)
-@given(weights=weights_strategy, seed=st.integers(0, 2**32 - 1), eps=st.sampled_from([-1e-12, 0.0, 1e-12]),
-       name=st.sampled_from(sorted(SCHEMES)))
+@given(
+    weights=weights_strategy,
+    seed=st.integers(0, 2**32 - 1),
+    eps=st.sampled_from([-1e-12, 0.0, 1e-12]),
+    name=st.sampled_from(sorted(SCHEMES)),
+)
 def test_properties_on_arbitrary_weights(weights, seed, eps, name):
     w = np.asarray(weights)
     w = w / w.sum() * (1.0 + eps)  # sums to 1 only within float error

@@ -12,14 +12,14 @@ M = model_1d()
 
 
 def _pf(**kw):
-    args = dict(initial=M.initial, prior=M.prior, likelihood=M.likelihood, n_particles=50,
-                seed=0)
+    args = dict(initial=M.initial, prior=M.prior, likelihood=M.likelihood, n_particles=50, seed=0)
     args.update(kw)
     return smc.ParticleFilter(**args)
 
 
-@pytest.mark.parametrize("n, exc", [(0, ValueError), (-3, ValueError), (2.5, TypeError),
-                                    (True, TypeError)])
+@pytest.mark.parametrize(
+    "n, exc", [(0, ValueError), (-3, ValueError), (2.5, TypeError), (True, TypeError)]
+)
 def test_bad_n_particles(n, exc):
     with pytest.raises(exc, match="n_particles"):
         _pf(n_particles=n)
@@ -83,12 +83,15 @@ class _BadLikelihood:
         return self.out(states)
 
 
-@pytest.mark.parametrize("out, match", [
-    (lambda x: np.full(x.shape[0], np.nan), "NaN"),
-    (lambda x: np.zeros(x.shape[0] + 1), "shape"),
-    (lambda x: np.zeros((x.shape[0], 1)), "shape"),
-    (lambda x: np.full(x.shape[0], np.inf), r"\+inf"),
-])
+@pytest.mark.parametrize(
+    "out, match",
+    [
+        (lambda x: np.full(x.shape[0], np.nan), "NaN"),
+        (lambda x: np.zeros(x.shape[0] + 1), "shape"),
+        (lambda x: np.zeros((x.shape[0], 1)), "shape"),
+        (lambda x: np.full(x.shape[0], np.inf), r"\+inf"),
+    ],
+)
 def test_bad_likelihood_output_named(out, match):
     with pytest.raises(ValueError, match=f"likelihood.log_likelihood.*{match}"):
         _pf(likelihood=_BadLikelihood(out)).run(np.zeros((2, 1)))
@@ -127,18 +130,22 @@ def test_bad_proposal_output_named():
 def test_bad_resampler_output_named():
     with pytest.raises(ValueError, match="resampler"):
         _pf(resampler=lambda w, rng: np.full(w.shape[0], w.shape[0]), ess_threshold=1.0).run(
-            np.zeros((2, 1)))
+            np.zeros((2, 1))
+        )
 
 
-@pytest.mark.parametrize("make, match", [
-    (lambda: smc.GaussianInitial([0.0, 1.0], np.eye(3)), "cov"),
-    (lambda: smc.GaussianInitial([0.0], [[-1.0]]), "positive definite"),
-    (lambda: smc.LinearGaussianPrior(np.ones((2, 3)), np.eye(2)), "A"),
-    (lambda: smc.LinearGaussianPrior(np.eye(2), [[1.0, 0.5], [0.0, 1.0]]), "symmetric"),
-    (lambda: smc.LinearGaussianLikelihood(np.eye(2), np.eye(3)), "R"),
-    (lambda: smc.LinearGaussianLikelihood([[np.nan]], 1.0), "H"),
-    (lambda: smc.GaussianRandomWalkProposal(-1.0), "cov"),
-])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: smc.GaussianInitial([0.0, 1.0], np.eye(3)), "cov"),
+        (lambda: smc.GaussianInitial([0.0], [[-1.0]]), "positive definite"),
+        (lambda: smc.LinearGaussianPrior(np.ones((2, 3)), np.eye(2)), "A"),
+        (lambda: smc.LinearGaussianPrior(np.eye(2), [[1.0, 0.5], [0.0, 1.0]]), "symmetric"),
+        (lambda: smc.LinearGaussianLikelihood(np.eye(2), np.eye(3)), "R"),
+        (lambda: smc.LinearGaussianLikelihood([[np.nan]], 1.0), "H"),
+        (lambda: smc.GaussianRandomWalkProposal(-1.0), "cov"),
+    ],
+)
 def test_plugin_constructor_validation(make, match):
     with pytest.raises(ValueError, match=match):
         make()

@@ -1,0 +1,182 @@
+"""One full tracker step (propose, render/measure, weight, resample) on a 320x240 frame.
+
+The tracker is the paper's: configuration-space states (the shipped natural-motion model),
+the manifold proposal, the Gaussian AX prior and the combined edge + area likelihood, run by
+``smc.ParticleFilter`` (standard weighting, resampling every frame). Each step starts from an
+empty ``observation.cache``, so the per-frame precomputation (the edge tables) is timed too.
+
+Next to it, in the same run: the same step with the likelihood replaced by its
+straightforward per-hypothesis Python implementation
+(``CombinedLikelihood.log_likelihood_reference``), timed on a subset of hypotheses and
+scaled per hypothesis; and the largest difference of the two log likelihoods.
+
+Usage::
+
+    OMP_NUM_THREADS=1 python benchmarks/tracker_step.py [--quick] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core, before numpy loads its BLAS
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import smc  # noqa: E402
+from hand.fixtures import DEMO_FIXTURE, load_fixture_trajectory  # noqa: E402
+from hand.hand_model import cardboard_hand  # noqa: E402
+from hand.kinematics import ArticulatedModel  # noqa: E402
+from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood  # noqa: E402
+from hand.motion_model import NaturalMotionModel  # noqa: E402
+from hand.observation import ObservationPipeline  # noqa: E402
+from hand.priors import GaussianAXPrior  # noqa: E402
+from hand.proposals import ManifoldProposal  # noqa: E402
+from hand.state_space import StateSpace  # noqa: E402
+from hand.synthetic import SyntheticRenderer  # noqa: E402
+
+POSE = np.array([160.0, 125.0])
+
+
+class _Initial:
+    """Particles scattered around the true state of the benchmark frame."""
+
+    def __init__(self, centre: np.ndarray, spread: np.ndarray) -> None:
+        self.centre, self.spread = centre, spread
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return self.centre + rng.standard_normal((n, self.centre.size)) * self.spread
+
+
+def build(seed: int = 0) -> dict:
+    """The tracker's plug-ins and one observed frame of real test-subject motion."""
+    spec = cardboard_hand()
+    model = ArticulatedModel(spec)
+    motion = NaturalMotionModel.default()
+    space = StateSpace.from_motion_model(motion)
+    k = space.articulation_dim
+    rng = np.random.default_rng(seed)
+    theta = load_fixture_trajectory(DEMO_FIXTURE).angles[150]
+    frame = SyntheticRenderer(spec, rng=rng).render(theta, POSE, rng)
+    pipeline = ObservationPipeline()
+    image = frame.image
+    prior = GaussianAXPrior.from_sigmas(space, articulation_sigma=4.0, pose_sigma=3.0)
+    proposal = ManifoldProposal.from_model(
+        motion, space, sigma=0.05, cov=9.0 * np.eye(k), pose_cov=9.0 * np.eye(2),
+        defensive_fraction=0.05,
+    )  # fmt: skip
+    edge = EdgeLikelihood(model, space)
+    area = SilhouetteLikelihood(model, space)
+    likelihood = CombinedLikelihood([(edge, 1.0), (area, 1.0)])
+    truth = space.from_render(theta[None], POSE[None])[0]
+    spread = np.concatenate([[4.0, 4.0], np.full(k, 6.0)])
+    return dict(
+        space=space, prior=prior, proposal=proposal, likelihood=likelihood, truth=truth,
+        initial=_Initial(truth, spread), image=image, pipeline=pipeline,
+    )  # fmt: skip
+
+
+def _observation(parts: dict):
+    """A fresh observation of the frame (empty cache: per-frame work is re-done)."""
+    return parts["pipeline"].process(parts["image"])
+
+
+def _time_steps(parts: dict, n: int, steps: int, weighting: str, seed: int) -> float:
+    """Median seconds of one ``ParticleFilter.step`` (after a first, untimed frame)."""
+    pf = smc.ParticleFilter(
+        initial=parts["initial"], prior=parts["prior"], likelihood=parts["likelihood"],
+        proposal=parts["proposal"], n_particles=n, weighting=weighting, ess_threshold=1.0,
+        seed=seed,
+    )  # fmt: skip
+    obs = [_observation(parts) for _ in range(steps + 1)]
+    pf.step(obs[0])
+    times = []
+    for o in obs[1:]:
+        t0 = time.perf_counter()
+        pf.step(o)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _time_likelihood(parts: dict, states: np.ndarray, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        o = _observation(parts)
+        t0 = time.perf_counter()
+        parts["likelihood"].log_likelihood(states, o)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]) -> dict:
+    """Measure everything; returns the figures (also printed as a table)."""
+    parts = build()
+    rng = np.random.default_rng(1)
+    lik = parts["likelihood"]
+    # reference: per-hypothesis Python, timed on a subset and scaled per hypothesis
+    sub = parts["initial"].sample(ref_subset, rng)
+    obs = _observation(parts)
+    fast = lik.log_likelihood(sub, obs)
+    t0 = time.perf_counter()
+    ref = lik.log_likelihood_reference(sub, obs)
+    ref_per_hyp = (time.perf_counter() - t0) / ref_subset
+    max_diff = float(np.max(np.abs(fast - ref)))
+
+    out: dict = {"steps_per_s": {}, "speedup_vs_reference": {}, "likelihood_speedup": {},
+                 "marginal_steps_per_s": {}}  # fmt: skip
+    rows = []
+    for n in sizes:
+        step = _time_steps(parts, n, steps, "standard", seed=n)
+        states = parts["initial"].sample(n, rng)
+        t_lik = _time_likelihood(parts, states, max(1, min(steps, 5)))
+        ref_step = step - t_lik + ref_per_hyp * n
+        out["steps_per_s"][n] = 1.0 / step
+        out["speedup_vs_reference"][n] = ref_step / step
+        out["likelihood_speedup"][n] = ref_per_hyp * n / t_lik
+        marg = None
+        if n in marginal_sizes:
+            marg = _time_steps(parts, n, max(1, steps // 3), "marginal", seed=n)
+            out["marginal_steps_per_s"][n] = 1.0 / marg
+        rows.append((n, step, t_lik, ref_step, marg))
+    out["max_abs_loglik_diff"] = max_diff
+    out["reference_s_per_hypothesis"] = ref_per_hyp
+
+    print(f"tracker step, 320x240 frame, {parts['space'].dim}-D states "
+          f"(config k={parts['space'].articulation_dim}), one thread")  # fmt: skip
+    head = (f"{'N':>6} {'step ms':>9} {'steps/s':>9} {'lik ms':>9} {'lik %':>6} "
+            f"{'ref step s':>11} {'speedup':>8} {'lik spdup':>10} {'marginal/s':>11}")  # fmt: skip
+    print(head)
+    print("-" * len(head))
+    for n, step, t_lik, ref_step, marg in rows:
+        m = f"{1.0 / marg:11.2f}" if marg else f"{'-':>11}"
+        print(f"{n:6d} {step * 1e3:9.1f} {1 / step:9.2f} {t_lik * 1e3:9.1f} "
+              f"{100 * t_lik / step:6.0f} {ref_step:11.2f} {ref_step / step:8.1f} "
+              f"{ref_per_hyp * n / t_lik:10.1f} {m}")  # fmt: skip
+    print(f"reference: {ref_per_hyp * 1e3:.2f} ms per hypothesis (timed on {ref_subset}); "
+          f"max |loglik - reference| = {max_diff:.3g}")  # fmt: skip
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small smoke run")
+    ap.add_argument("--json", type=Path, help="write the figures to this JSON file")
+    args = ap.parse_args(argv)
+    if args.quick:
+        figs = run([100, 300], steps=2, ref_subset=3, marginal_sizes=[100])
+    else:
+        figs = run([100, 1000, 3000, 5000], steps=10, ref_subset=40, marginal_sizes=[100, 1000])
+    if args.json:
+        args.json.write_text(json.dumps(figs, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

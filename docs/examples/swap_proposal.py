@@ -1,0 +1,70 @@
+"""Tutorial 1: swap the proposal - CONDENSATION against the manifold importance sampler.
+
+Both trackers share everything (the frames, the configuration space, the prior, the
+likelihood) except the proposal and the weighting scheme, so the comparison isolates the
+hypothesis generator. Run it with ``python docs/examples/swap_proposal.py``; with
+``HANDSMC_DOCS_QUICK=1`` it tracks a few frames with few particles (the test suite does).
+"""
+
+import os
+
+import numpy as np
+
+QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
+N_FRAMES = 6 if QUICK else 90
+N_CONDENSATION = 60 if QUICK else 1000  # the paper used 3000 in the 7-D space
+N_MANIFOLD = 20 if QUICK else 100  # the paper's 100 hypotheses
+
+# --8<-- [start:library]
+import smc
+from hand.fixtures import load_fixture_trajectory
+from hand.hand_model import cardboard_hand
+from hand.kinematics import ArticulatedModel
+from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.motion_model import NaturalMotionModel
+from hand.observation import ObservationPipeline
+from hand.priors import GaussianAXPrior
+from hand.proposals import ManifoldProposal
+from hand.state_space import StateSpace
+from hand.synthetic import SyntheticRenderer, clutter_background
+
+# One sequence: real recorded finger motion, rendered over clutter with sensor noise.
+rng = np.random.default_rng(0)
+spec = cardboard_hand(hand_length=160)
+truth = load_fixture_trajectory("s6_harness_tied_t1").angles[:N_FRAMES]
+poses = np.tile([160.0, 120.0], (N_FRAMES, 1))  # [tx, ty] pixels, a still hand
+renderer = SyntheticRenderer(spec, (240, 320), rng=rng, background=clutter_background((240, 320), rng))
+frames = renderer.render_sequence(truth, poses, rng).images
+observations = [ObservationPipeline().process(image) for image in frames]  # edges + silhouette
+
+# The tracker's model: the learned configuration space, the paper's dynamics, p(Z | X).
+motion = NaturalMotionModel.default()
+space = StateSpace.from_motion_model(motion)  # state = [tx, ty, X_1 .. X_k]
+model = ArticulatedModel(spec)
+prior = GaussianAXPrior.from_sigmas(space, articulation_sigma=3.0, pose_sigma=2.0)
+likelihood = CombinedLikelihood(
+    [(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)]
+)
+start = space.from_render(truth[:1], poses[:1])[0]
+initial = smc.GaussianInitial(start, np.diag(np.r_[4.0, 4.0, np.full(space.articulation_dim, 4.0)]))
+
+# The two methods differ only in these arguments.
+manifold = ManifoldProposal.from_model(
+    motion, space, sigma=0.1, cov=4.0 * np.eye(space.articulation_dim), pose_cov=4.0 * np.eye(2)
+)
+methods = {
+    "condensation_kd": dict(proposal=smc.BootstrapProposal(), weighting="standard",
+                            n_particles=N_CONDENSATION, ess_threshold=1.0),
+    "manifold_is": dict(proposal=manifold, weighting="marginal",
+                        n_particles=N_MANIFOLD, ess_threshold=0.5),
+}
+for name, options in methods.items():
+    pf = smc.ParticleFilter(initial=initial, prior=prior, likelihood=likelihood, seed=0, **options)
+    result = pf.run(observations)
+    angles, _ = space.to_render(result.means)  # weighted means -> joint angles
+    error = np.sqrt(np.mean((angles - truth) ** 2, axis=1))  # RMS over the 20 joints, deg
+    print(f"{name:16s} N={pf.n_particles:5d}  joint error {error.mean():5.2f} deg  "
+          f"mean ESS {result.ess.mean():7.1f}  log evidence {result.log_evidence:9.1f}")
+# --8<-- [end:library]
+
+assert np.all(np.isfinite(result.means)) and result.n_frames == N_FRAMES

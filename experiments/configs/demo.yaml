@@ -1,0 +1,71 @@
+# `handsmc demo`: the paper's comparison (experiments/configs/paper_comparison.yaml) on one
+# shipped test-subject recording (300 frames, 10 s at 30 Hz) with the shipped
+# configuration-space model, sized to finish in a few minutes on 2 cores.
+name: demo
+description: >
+  The paper's comparison on one real test-subject recording (subject 6, tying a wire
+  harness; 300 frames at 30 Hz), one seed. To fit in a few minutes on 2 cores, every
+  method's N is 5x smaller than in the paper (random search and CONDENSATION 20-D: 1000
+  instead of 5000, CONDENSATION k-D: 600 instead of 3000) except the manifold sampler's
+  (100, as in the paper), and frames are rendered without anti-aliasing. The full
+  comparison: benchmarks/paper_comparison.py.
+object: {kind: hand, hand_length: 160}
+motion_model: {source: shipped}
+sequence:
+  source: trajectory
+  path: package://hand/data/trajectories/s6_harness_tied_t1.csv
+  render:
+    width: 320
+    height: 240
+    drift_px: 1.0
+    max_offset_px: 15.0
+    clutter: 40
+    noise: 3.0
+    supersample: 1
+    seed: 0
+seeds: [0]
+metrics: {lost_fraction: 0.1, lost_run: 10}
+methods:
+  - name: random_search_20d
+    state_space: joint
+    prior: {name: random_search, params: {joint_sigma: 5.0, sigma_translation_px: 3.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 1000
+    ess_threshold: 1.0
+  - name: random_search_kd
+    state_space: config
+    prior: {name: random_search, params: {joint_sigma: 5.0, sigma_translation_px: 3.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 1000
+    ess_threshold: 1.0
+  - name: condensation_20d
+    state_space: joint
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 1000
+    ess_threshold: 1.0
+  - name: condensation_kd
+    state_space: config
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 600
+    ess_threshold: 1.0
+  - name: manifold_is
+    state_space: config
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal:
+      name: manifold
+      params: {sigma: 0.1, sigma_deg: 2.0, sigma_translation_px: 2.0, defensive_fraction: 0.05}
+    likelihood: edge_silhouette
+    weighting: marginal
+    n_particles: 100
+    ess_threshold: 0.5
+output: {plots: true, animation: true, animation_frames: 60}

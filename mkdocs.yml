@@ -1,0 +1,86 @@
+site_name: handsmc
+site_description: >-
+  Sequential Monte Carlo tracking of articulated objects: capturing natural hand articulation
+  (Wu, Lin & Huang, ICCV 2001).
+docs_dir: docs
+site_dir: site
+strict: true
+exclude_docs: |
+  _ext/
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.highlight
+  palette:
+    - scheme: default
+      primary: teal
+
+hooks:
+  - docs/_ext/hooks.py
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - md_in_html
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_javascript:
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+
+plugins:
+  - search
+  - autorefs
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            extensions:
+              - docs/_ext/griffe_handsmc.py:HandsmcDocs
+            filters: public
+            members_order: source
+            merge_init_into_class: true
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            show_signature_annotations: true
+            separate_signature: true
+            signature_crossrefs: true
+            heading_level: 2
+            show_if_no_docstring: true
+            docstring_options:
+              # pydantic models document their fields as parameters, which griffe cannot
+              # see in a signature; a missing docstring is caught by tests/test_docs.py
+              warn_unknown_params: false
+              warn_missing_types: false
+
+nav:
+  - Home: index.md
+  - Concepts: concepts.md
+  - Natural motion on real data: natural_motion.md
+  - API reference:
+      - api/index.md
+      - smc: api/smc.md
+      - hand: api/hand.md
+      - experiments: api/experiments.md
