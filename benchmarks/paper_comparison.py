@@ -26,7 +26,6 @@ without the data the shipped test-subject excerpts are used (and the report says
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -141,8 +140,9 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     quick = args.quick
-    out = args.out if not quick or args.out != ap.get_default("out") else args.out.with_name(
-        "paper_comparison_quick")  # fmt: skip
+    out = args.out
+    if quick and out == ap.get_default("out"):
+        out = out.with_name("paper_comparison_quick")
     paths, seq_note = sequences(args, out)
     seeds = list(range(1 if quick else args.seeds))
     frames = 6 if quick and args.frames is None else args.frames
@@ -155,23 +155,21 @@ def main(argv: list[str] | None = None) -> int:
     curves_n = QUICK_CURVES if quick else CURVES
 
     # one sweep: the table's methods at their N, plus the curve points of two methods
-    payloads: list[dict[str, Any]] = []
     grids = [{"sequence.path": paths}]
     grids += [{"sequence.path": paths, "method": [m], "n_particles": list(ns)}
               for m, ns in curves_n.items()]  # fmt: skip
-    n_runs = 0
-    for grid in grids:
-        res = run_sweep(cfg, out, grid, executor=args.executor, workers=args.workers,
-                        address=args.address, progress=not quick)  # fmt: skip
-        payloads += res.payloads
-        n_runs += len(res.ran)
+    res = run_sweep(cfg, out, grids, executor=args.executor, workers=args.workers,
+                    address=args.address, progress=not quick)  # fmt: skip
+    payloads = res.payloads
+    n_runs = len(res.ran)
     by = rows_by(payloads)
     failed = [p for p in payloads if p.get("status") != "ok"]
 
-    table_runs = [p for p in payloads if p.get("status") == "ok"
-                  and p["summary"]["n_particles"] == cfg.method(p["method"]).n_particles]  # fmt: skip
-    uniq = {p["key"]: p for p in table_runs}
-    summaries = method_summaries(list(uniq.values()))
+    def at_table_n(p: dict[str, Any]) -> bool:
+        return p["summary"]["n_particles"] == cfg.method(p["method"]).n_particles
+
+    table_runs = [p for p in payloads if p.get("status") == "ok" and at_table_n(p)]
+    summaries = method_summaries(table_runs)
     summaries = {m: summaries[m] for m in METHODS if m in summaries}
     base_fps = (summaries.get(BASELINE, {}).get("aggregate") or {}).get("fps")
     speed = {m: (s["aggregate"]["fps"] / base_fps if base_fps and s["aggregate"] else None)
@@ -180,8 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     for m, ns in curves_n.items():
         curves[m] = {}
         for n in ns:
-            runs = {p["key"]: p for p in by.get((m, n), [])}.values()
-            tf = [p["summary"]["tracked_fraction"] for p in runs]
+            tf = [p["summary"]["tracked_fraction"] for p in by.get((m, n), [])]
             if tf:
                 curves[m][n] = (float(np.mean(tf)), float(np.std(tf)))
 
@@ -205,8 +202,9 @@ def main(argv: list[str] | None = None) -> int:
         "frames": frames,
         "table": {m: s["aggregate"] for m, s in summaries.items()},
         "speed_ratio_vs_condensation_20d": speed,
-        "tracked_fraction_vs_n": {m: {str(n): v[0] for n, v in pts.items()}
-                                  for m, pts in curves.items()},  # fmt: skip
+        "tracked_fraction_vs_n": {
+            m: {str(n): v[0] for n, v in pts.items()} for m, pts in curves.items()
+        },  # fmt: skip
         "failed_runs": len(failed),
         "wall_s": wall,
     }

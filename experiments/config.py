@@ -266,7 +266,7 @@ class OutputConfig(StrictModel):
     dir: str | None = Field(None, description="default output folder (--out overrides)")
     plots: bool = True
     animation: bool = True
-    animation_frames: int = Field(60, ge=2, description="at most this many frames per GIF")
+    animation_frames: int = Field(40, ge=2, description="at most this many frames per GIF")
 
 
 class ExperimentConfig(StrictModel):

@@ -5,6 +5,7 @@ Layout of the output folder::
     DIR/config.yaml            the fully resolved config (``handsmc run DIR/config.yaml``
                                reproduces every frames.csv bit for bit)
     DIR/<method>/frames.csv    per-frame metrics and estimate, all seeds stacked
+    DIR/<method>/error_seed<S>.txt   the traceback of a run that failed
     DIR/summary.json           per method: the metrics per seed and aggregated
     DIR/report.md              the table, the plots, the animations
     DIR/error_vs_frame.png, DIR/joint_error_vs_frame.png, DIR/ess_per_frame.png
@@ -106,6 +107,9 @@ def run_experiment(
         ok = [p for p in payloads if p["method"] == m.name and p.get("status") == "ok"]
         if ok:
             atomic_write_text(out / m.name / "frames.csv", stack_frames(ok))
+        for p in payloads:
+            if p["method"] == m.name and p.get("status") != "ok":
+                atomic_write_text(out / m.name / f"error_seed{p['seed']}.txt", p["traceback"])
     notes = [
         f"{p['method']} seed {p['seed']} failed: {p['error']}"
         for p in payloads

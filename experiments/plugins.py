@@ -105,9 +105,7 @@ class AroundStart:
     ) -> None:
         self.mean = np.asarray(initial_state, dtype=float).reshape(-1)
         if self.mean.shape != (state_space.dim,):
-            raise ValueError(
-                f"initial_state must be ({state_space.dim},), got {self.mean.shape}"
-            )
+            raise ValueError(f"initial_state must be ({state_space.dim},), got {self.mean.shape}")
         cov = _state_cov(
             state_space, sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
         )
@@ -204,13 +202,18 @@ def _manifold(
     defensive_sigma_deg: float | None = None,
     basis_tolerance: float = 0.05,
 ) -> Any:
-    """The paper's manifold sampler: s' ~ N(s, sigma^2) along the nearest manifold, then
-    N(A X~, Sigma_1) with Sigma_1 from ``sigma_deg``; a ``defensive_fraction`` of random-walk
-    children with ``defensive_sigma_deg`` (default ``sigma_deg``)."""
+    """The paper's manifold sampler (along the nearest manifold between basis configurations).
+
+    ``s' ~ N(s, sigma^2)`` along the nearest manifold, then ``N(A X~, Sigma_1)`` with
+    ``Sigma_1`` from ``sigma_deg``; a ``defensive_fraction`` of random-walk children with
+    ``defensive_sigma_deg`` (default ``sigma_deg``).
+    """
     from hand.proposals import ManifoldProposal
 
     cov = articulation_cov(state_space, sigma_deg)
-    dcov = None if defensive_sigma_deg is None else articulation_cov(state_space, defensive_sigma_deg)
+    dcov = (
+        None if defensive_sigma_deg is None else articulation_cov(state_space, defensive_sigma_deg)
+    )
     return ManifoldProposal.from_model(
         motion_model,
         state_space,
@@ -246,9 +249,8 @@ def _bootstrap() -> Any:
 
 def _likelihood_params() -> tuple[type, type]:
     """Strict parameter models of the edge and silhouette terms, from their signatures."""
-    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
-
     from experiments.registry import _params_model_from_signature
+    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
 
     edge, _ = _params_model_from_signature(EdgeLikelihood, "EdgeParams")
     sil, _ = _params_model_from_signature(SilhouetteLikelihood, "SilhouetteParams")
@@ -278,7 +280,7 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
         edge_weight: float,
         silhouette_weight: float,
     ) -> Any:
-        """The paper's p(Z|X) = p_a * prod_k p_k: edge and silhouette terms, weighted in log space."""
+        """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space)."""
         from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())

@@ -309,7 +309,9 @@ class Registry:
     @staticmethod
     def _check_role(role: str) -> None:
         if role not in ROLES:
-            raise RegistryError(f"unknown plug-in role {role!r}; expected one of {', '.join(ROLES)}")
+            raise RegistryError(
+                f"unknown plug-in role {role!r}; expected one of {', '.join(ROLES)}"
+            )
 
     def _ensure_loaded(self) -> None:
         if self._loaded:
@@ -351,7 +353,9 @@ def _import_object(path: str) -> Any:
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
-        raise RegistryError(f"cannot import module {module_name!r} of plug-in {path!r}: {exc}")
+        raise RegistryError(
+            f"cannot import module {module_name!r} of plug-in {path!r}: {exc}"
+        ) from None
     obj: Any = module
     for part in attr.split("."):
         try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import warnings
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -160,7 +161,12 @@ def plot_per_frame(
         for method, d in series.items():
             runs = d[key]
             n = min(len(r) for r in runs)
-            mean = np.nanmean(np.stack([r[:n] for r in runs]), axis=0)
+            stack = np.stack([r[:n] for r in runs])
+            if not np.isfinite(stack).any():  # e.g. no truth for real frames
+                continue
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # frames where every seed is NaN
+                mean = np.nanmean(stack, axis=0)
             ax.plot(np.arange(n), mean, label=method, lw=1.2)
         if key == "tip_error" and threshold_px is not None:
             ax.axhline(threshold_px, color="k", ls="--", lw=0.8, label="lost threshold")
@@ -169,7 +175,8 @@ def plot_per_frame(
         ax.set_xlabel("frame")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
+        if ax.lines:
+            ax.legend(fontsize=8, ncol=2)
         path = out_dir / fname
         _savefig(fig, path)
         plt.close(fig)

@@ -303,9 +303,8 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
     SequenceError
         For unreadable or malformed inputs (the message names the file and field).
     """
-    from hand.observation import ObservationPipeline
-
     from experiments.rendering import render_sequence
+    from hand.observation import ObservationPipeline
 
     seq = config.sequence
     spec, model, _ = build_object(config.object)

@@ -119,7 +119,9 @@ def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
         key, eq, raw = item.partition("=")
         key = key.strip()
         if not eq or not key or not raw.strip():
-            raise ConfigError(f"bad --grid {item!r}: expected key=v1,v2,... (e.g. n_particles=50,100)")
+            raise ConfigError(
+                f"bad --grid {item!r}: expected key=v1,v2,... (e.g. n_particles=50,100)"
+            )
         raw = raw.strip()
         parts = [raw] if raw.startswith("[") else [p for p in raw.split(",") if p.strip()]
         grid[key] = [_parse_value(p.strip()) for p in parts]
@@ -134,18 +136,30 @@ def _grid_points(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
     return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
 
 
+Grid = Mapping[str, Sequence[Any]]
+
+
 def expand_runs(
     config: ExperimentConfig,
-    grid: Mapping[str, Sequence[Any]] | None = None,
+    grid: Grid | Sequence[Grid] | None = None,
     registry: Registry | None = None,
 ) -> list[RunSpec]:
     """All runs of ``config`` x ``grid`` (grid merged over ``config.grid``), deduplicated by key.
+
+    ``grid`` may also be a list of grids: the union of their runs (a run shared by two
+    grids, same resolved config, appears once).
 
     Raises
     ------
     ConfigError
         When a grid point gives an invalid config (naming the grid values).
     """
+    if isinstance(grid, list | tuple):
+        out: dict[str, RunSpec] = {}
+        for g in grid:
+            for spec in expand_runs(config, g, registry):
+                out.setdefault(spec.key, spec)
+        return list(out.values())
     merged = {**config.grid, **dict(grid or {})}
     base = config.model_dump(mode="json")
     base["grid"] = {}
@@ -163,10 +177,7 @@ def expand_runs(
             else:
                 overrides.append((_SHORTHAND.get(k, k), v))
         where = ", ".join(f"{k}={v}" for k, v in point.items()) or "(no grid)"
-        try:
-            cfg = config_from_dict(base, f"grid point {where}", overrides, registry)
-        except ConfigError as err:
-            raise ConfigError(str(err), source=err.source, problems=err.problems) from None
+        cfg = config_from_dict(base, f"grid point {where}", overrides, registry)
         if methods is not None:
             cfg = select_methods(cfg, [str(m) for m in methods])
         for method in cfg.methods:
@@ -385,7 +396,7 @@ def run_specs(
 def run_sweep(
     config: ExperimentConfig,
     out_dir: str | Path,
-    grid: Mapping[str, Sequence[Any]] | None = None,
+    grid: Grid | Sequence[Grid] | None = None,
     executor: str = "local",
     workers: int = 1,
     address: str | None = None,
@@ -403,8 +414,13 @@ def run_sweep(
     """
     out = Path(out_dir)
     specs = expand_runs(config, grid, registry)
-    merged = {**config.grid, **dict(grid or {})}
-    sweep_doc = {"config": config.model_dump(mode="json"), "grid": merged, "runs": len(specs)}
+    grids = list(grid) if isinstance(grid, list | tuple) else [grid or {}]
+    merged = [{**config.grid, **dict(g)} for g in grids]
+    sweep_doc = {
+        "config": config.model_dump(mode="json"),
+        "grid": merged[0] if len(merged) == 1 else merged,
+        "runs": len(specs),
+    }
     atomic_write_text(out / "sweep.yaml", yaml.safe_dump(sweep_doc, sort_keys=False))
     finished = load_finished(out) if resume else {}
     todo = [s for s in specs if s.key not in finished]

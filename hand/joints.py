@@ -31,8 +31,9 @@ JOINT_NAMES: tuple[str, ...] = (
 
 N_JOINTS: int = len(JOINT_NAMES)
 
-# Static limits (degrees). Wide enough for the real CyberGlove recordings (1st-99th
-# percentiles fit inside), narrow enough to exclude impossible poses.
+# Static limits (degrees): anatomical ranges widened to hold nearly all of the real CyberGlove
+# recordings (uncalibrated gloves read MCP flexion past 90 deg); the few values beyond them
+# (e.g. ring MCP above 120 deg) are clipped and counted on loading.
 JOINT_LIMITS: dict[str, tuple[float, float]] = {
     "thumb_cmc_rot": (-20.0, 140.0),
     "thumb_cmc_abd": (-30.0, 30.0),

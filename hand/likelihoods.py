@@ -4,11 +4,14 @@ Shared geometry
 ---------------
 Every likelihood maps states through its :class:`~hand.state_space.StateSpace` to joint angles
 and a global pose, projects them with the :class:`~hand.kinematics.ArticulatedModel`, and
-reasons about patches (quads). A point of link ``l`` is *covered* by link ``l'`` of the same
-hypothesis when it lies strictly inside the quad of ``l'`` and ``l'`` owns the pixel by the
-renderer's rule: ``l'`` is nearer (larger depth), or as near and later in ``link_names``.
-Candidate pairs are pre-filtered by bounding boxes, so the cost grows with the number of
-overlapping patch pairs, not with ``L^2``.
+reasons about patches (convex quads). Link ``l'`` *owns* pixels over link ``l`` of the same
+hypothesis by the renderer's rule: ``l'`` is nearer (larger depth), or as near and later in
+``link_names``. Sample points lie on *lines* of their link (the two laterals; the rows of a
+quadrature grid), point ``k`` of a line at fraction ``(k + 0.5) / n`` of it; a point is
+*covered* when that fraction lies strictly inside the stretch of its line that falls inside
+an owning patch (the line clipped to the convex quad, Cyrus-Beck). Candidate pairs are
+pre-filtered by bounding boxes and a separating-edge test, so the cost grows with the
+number of overlapping patch pairs, and only covered points are ever enumerated.
 
 Edge term (:class:`EdgeLikelihood`)
 -----------------------------------
@@ -23,10 +26,11 @@ window``. With ``C = 1 / (sqrt(2 pi) sigma_e q lambda)``::
     log p_k = log(1 + C * sum_{edge pixels m on the line} exp(-z_m^2 / (2 sigma_e^2)))
 
 Covered points, points outside the image and points of laterals shorter than
-``min_length`` pixels contribute ``log 1 = 0``. For every observation the array
-of Gaussian-weighted edge counts of every pixel and orientation is computed once (each edge
+``min_length`` pixels contribute ``log 1 = 0``. For every observation the array of
+Gaussian-weighted edge counts of every pixel and orientation is computed once (each edge
 pixel scattered along every orientation's taps) and memoised in ``observation.cache``, so a
-sample point costs one gather and one ``log1p``.
+sample point costs one gather and one ``log1p``; a call with few points (fewer tap reads
+than building that array) sums along their lines directly instead.
 
 Silhouette term (:class:`SilhouetteLikelihood`)
 -----------------------------------------------
@@ -34,6 +38,8 @@ The model's area ``A_M`` is the area of the union of its patches inside the imag
 quadrature: a ``grid = (n_u, n_v)`` midpoint grid in each patch's bilinear parameters,
 each point weighted by its area element, counted only where no other patch covers it (every
 point of the union is counted once, by the patch that owns it) and it lies in the image.
+A patch's own area is exact (its area element is bilinear); overlaps are resolved at the
+grid's resolution, a few per cent of ``A_M`` with the default grid.
 ``mode="area"`` is the paper's ``log p_a = -(A_I - A_M)^2 / (2 sigma_a^2)`` with ``A_I`` the
 observed silhouette's pixel count; ``mode="overlap"`` uses the symmetric difference
 ``D = A_M + A_I - 2 A_{M and I}`` (the silhouette at each counted point read from the
@@ -45,6 +51,7 @@ silhouette smoothed by ``blur`` pixels): ``log p = -D^2 / (2 sigma_a^2)``.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -104,49 +111,34 @@ def _combine(quads: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.nda
     return x.reshape(n, l, -1), y.reshape(n, l, -1)
 
 
-def _owner_mask(depth: np.ndarray) -> np.ndarray:
-    """``(N, L, L)``: ``[n, l, l2]`` is True where link ``l2`` owns pixels over link ``l``."""
-    d, d2 = depth[:, :, None], depth[:, None, :]
-    idx = np.arange(depth.shape[1])
-    later = idx[None, None, :] > idx[None, :, None]
-    return (d2 > d) | ((d2 == d) & later)
-
-
-def _edge_lines(quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Oriented edge lines of convex quads: ``A x + B y + C > 0`` on all 4 edges = inside.
-
-    ``quads (..., 4, 2)`` -> ``A, B, C`` each ``(..., 4)``: the cross product
-    ``(q1 - q0) x (p - q0)`` of each edge ``q0 -> q1``, times the quad's orientation sign
-    (so a degenerate, zero-area quad contains nothing).
-    """
-    q0 = quads
-    q1 = quads[..., [1, 2, 3, 0], :]
-    ex, ey = q1[..., 0] - q0[..., 0], q1[..., 1] - q0[..., 1]
-    area2 = (q0[..., 0] * q1[..., 1] - q1[..., 0] * q0[..., 1]).sum(axis=-1, keepdims=True)
-    sign = np.sign(area2)
-    return -ey * sign, ex * sign, (ey * q0[..., 0] - ex * q0[..., 1]) * sign
-
-
 def _clip_interval_scalar(
-    ax: float, ay: float, bx: float, by: float, quad: np.ndarray
+    quad: np.ndarray, cover: np.ndarray, a_w: np.ndarray, b_w: np.ndarray
 ) -> tuple[float, float, bool]:
     """Per-line version of the clipping in :meth:`ProjectedStates.covered` (same arithmetic).
 
-    Returns ``(lo, hi, empty)``: the fractions ``f`` of the segment ``a -> b`` strictly
-    inside ``quad`` form the open interval ``(lo, hi)`` (unless ``empty``).
+    ``quad`` (4, 2) is the covered patch, ``cover`` (4, 2) the covering one, ``a_w, b_w``
+    (4,) the segment ends as corner weights. Returns ``(lo, hi, empty)``: the fractions of
+    the segment strictly inside ``cover`` form the open interval ``(lo, hi)``.
     """
-    xs = [float(v) for v in quad[:, 0]]
-    ys = [float(v) for v in quad[:, 1]]
+    xs = [float(v) for v in cover[:, 0]]
+    ys = [float(v) for v in cover[:, 1]]
     area2 = 0.0
     for c in range(4):
         area2 += xs[c] * ys[(c + 1) % 4] - xs[(c + 1) % 4] * ys[c]
     sign = float(np.sign(area2))
     lo, hi, empty = 0.0, 1.0, False
-    for c in range(4):
-        ex, ey = xs[(c + 1) % 4] - xs[c], ys[(c + 1) % 4] - ys[c]
-        la, lb, lc = -ey * sign, ex * sign, (ey * xs[c] - ex * ys[c]) * sign
-        ca = la * ax + lb * ay + lc
-        cb = la * bx + lb * by + lc
+    for e in range(4):
+        ex, ey = xs[(e + 1) % 4] - xs[e], ys[(e + 1) % 4] - ys[e]
+        la, lb, lc = -ey * sign, ex * sign, (ey * xs[e] - ex * ys[e]) * sign
+        k = [la * float(quad[c, 0]) + lb * float(quad[c, 1]) + lc for c in range(4)]
+        ca = cb = None
+        for c in range(4):
+            if a_w[c] != 0:
+                t = k[c] if a_w[c] == 1 else float(a_w[c]) * k[c]
+                ca = t if ca is None else ca + t
+            if b_w[c] != 0:
+                t = k[c] if b_w[c] == 1 else float(b_w[c]) * k[c]
+                cb = t if cb is None else cb + t
         slope = cb - ca
         if slope > 0:
             lo = max(lo, -ca / slope)
@@ -157,11 +149,23 @@ def _clip_interval_scalar(
     return lo, hi, empty
 
 
+def _weighted(weights: np.ndarray, values: list[np.ndarray]) -> np.ndarray:
+    """``sum_c weights[c] * values[c]`` over the nonzero weights, in corner order."""
+    out = None
+    for c in np.flatnonzero(weights):
+        w = weights[c]
+        if out is None:
+            out = values[c] if w == 1.0 else w * values[c]
+        else:
+            out = out + (values[c] if w == 1.0 else w * values[c])
+    return out
+
+
 def _fraction_range(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices ``k`` with ``lo < (k + 0.5) / n < hi``: ``k_lo..k_hi`` (possibly empty)."""
     k_lo = np.floor(lo * n - 0.5) + 1.0
     k_hi = np.ceil(hi * n - 0.5) - 1.0
-    return np.maximum(k_lo, 0.0), np.minimum(k_hi, n - 1.0)
+    return np.clip(k_lo, 0.0, float(n)), np.clip(k_hi, -1.0, n - 1.0)
 
 
 def _owns(depth: np.ndarray, l: int, l2: int) -> bool:
@@ -169,14 +173,14 @@ def _owns(depth: np.ndarray, l: int, l2: int) -> bool:
 
 
 def _covering_intervals(
-    ax: float, ay: float, bx: float, by: float, quads: np.ndarray, depth: np.ndarray, l: int
+    a_w: np.ndarray, b_w: np.ndarray, quads: np.ndarray, depth: np.ndarray, l: int
 ) -> list[tuple[float, float]]:
-    """Reference helper: clipped intervals of segment ``a -> b`` of link ``l`` in every
-    patch that owns pixels over ``l`` (one hypothesis, plain loops)."""
+    """Reference helper: clipped intervals of one line of link ``l`` in every patch that
+    owns pixels over ``l`` (one hypothesis, plain loops)."""
     out = []
     for l2 in range(quads.shape[0]):
         if l2 != l and _owns(depth, l, l2):
-            lo, hi, empty = _clip_interval_scalar(ax, ay, bx, by, quads[l2])
+            lo, hi, empty = _clip_interval_scalar(quads[l], quads[l2], a_w, b_w)
             if not empty:
                 out.append((lo, hi))
     return out
@@ -216,29 +220,36 @@ class ProjectedStates:
     _hidden: dict = field(default_factory=dict, repr=False)
 
     def add_points(
-        self, key: Any, x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray
+        self, key: Any, x: np.ndarray, y: np.ndarray, a_weights: np.ndarray, b_weights: np.ndarray
     ) -> None:
-        """Register a point set for :meth:`hidden`.
+        """Register a line-organised point set for :meth:`hidden`.
 
         Parameters
         ----------
         key
             Any hashable name.
         x, y
-            ``(N, L, n_lines, n_per)`` point coordinates; point ``k`` of a line lies at
-            fraction ``(k + 0.5) / n_per`` of the segment ``a -> b`` (up to rounding).
-        a, b
-            ``(N, L, n_lines, 2)`` segment ends.
+            ``(N, L, n_lines, n_per)`` point coordinates: point ``k`` of line ``j`` of a link
+            lies at fraction ``(k + 0.5) / n_per`` of the segment ``a_j -> b_j``.
+        a_weights, b_weights
+            ``(n_lines, 4)``: the segment ends as weights of the link's quad corners,
+            ``a_j = sum_c a_weights[j, c] corner_c`` (the same for every link).
         """
         if key not in self._points:
-            self._points[key] = (x, y, a, b)
+            self._points[key] = (x, y, np.asarray(a_weights, float), np.asarray(b_weights, float))
 
     def hidden(self, key: Any) -> np.ndarray:
-        """Coverage ``(N, L, n_lines, n_per)`` of the point set registered under ``key``."""
+        """Coverage ``(N, L, n_lines, n_per)`` of the point set registered under ``key``.
+
+        The first call handles every registered set not handled yet in one pass.
+        """
         if key not in self._hidden:
             if key not in self._points:
                 raise KeyError(f"no point set registered under {key!r}")
-            self._hidden[key] = self.covered(*self._points[key])
+            todo = [k for k in self._points if k not in self._hidden]
+            sets = [self._points[k] for k in todo]
+            for k, out in zip(todo, self.covered(sets), strict=True):
+                self._hidden[k] = out
         return self._hidden[key]
 
     @property
@@ -246,76 +257,132 @@ class ProjectedStates:
         """Number of hypotheses N."""
         return int(self.projection.quads.shape[0])
 
-    def _boxes(self) -> tuple[np.ndarray, ...]:
-        if "boxes" not in self.cache:
+    def _corners(self) -> tuple[np.ndarray, np.ndarray]:
+        """Quad corners as two ``(4, N*L)`` arrays (x, y): long contiguous rows."""
+        if "corners" not in self.cache:
             q = self.projection.quads
-            x, y = q[..., 0], q[..., 1]
-            self.cache["boxes"] = (x.min(2), x.max(2), y.min(2), y.max(2))
-        return self.cache["boxes"]
+            nl = q.shape[0] * q.shape[1]
+            flat = q.reshape(nl, 4, 2)
+            self.cache["corners"] = (
+                np.ascontiguousarray(flat[:, :, 0].T),
+                np.ascontiguousarray(flat[:, :, 1].T),
+            )
+        return self.cache["corners"]
 
     def covering_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(n, l, l2)`` index arrays: link ``l2`` owns pixels over ``l`` and their boxes meet."""
+        """``(n, l, l2)`` index arrays: link ``l2`` owns pixels over ``l`` and their boxes meet.
+
+        Ownership follows the renderer: nearer (larger depth), or as near and later.
+        """
         if "pairs" not in self.cache:
-            x0, x1, y0, y1 = self._boxes()
-            meet = (x0[:, :, None] <= x1[:, None, :]) & (x0[:, None, :] <= x1[:, :, None])
-            meet &= (y0[:, :, None] <= y1[:, None, :]) & (y0[:, None, :] <= y1[:, :, None])
-            meet &= _owner_mask(self.projection.depth)
-            self.cache["pairs"] = np.nonzero(meet)
+            nn, nlk = self.projection.quads.shape[:2]
+            cx, cy = self._corners()
+            # (L, N) layouts so every broadcast below runs over long contiguous N rows
+            x0, x1 = (v.reshape(nn, nlk).T for v in (cx.min(0), cx.max(0)))
+            y0, y1 = (v.reshape(nn, nlk).T for v in (cy.min(0), cy.max(0)))
+            meet = (x0[:, None] <= x1[None, :]) & (x0[None, :] <= x1[:, None])
+            meet &= (y0[:, None] <= y1[None, :]) & (y0[None, :] <= y1[:, None])
+            d = np.ascontiguousarray(self.projection.depth.T)  # (L, N)
+            idx = np.arange(nlk)
+            later = (idx[None, :] > idx[:, None])[:, :, None]
+            meet &= (d[None, :] > d[:, None]) | ((d[None, :] == d[:, None]) & later)
+            l, l2, n = np.nonzero(meet)
+            self.cache["pairs"] = (n, l, l2)
         return self.cache["pairs"]
 
     def _lines(self) -> tuple[np.ndarray, ...]:
-        """Edge-line coefficients ``(4, N*L)`` each (one row per quad edge)."""
+        """Oriented edge-line coefficients ``A, B, C``, each ``(4, N*L)`` (row = quad edge).
+
+        ``A x + B y + C`` is the cross product ``(q1 - q0) x (p - q0)`` of edge ``q0 -> q1``
+        times the quad's orientation sign: positive on all four edges = strictly inside, and a
+        degenerate (zero-area) quad contains nothing.
+        """
         if "lines" not in self.cache:
-            nl = self.projection.quads.shape[0] * self.projection.quads.shape[1]
-            self.cache["lines"] = tuple(
-                np.ascontiguousarray(c.reshape(nl, 4).T) for c in _edge_lines(self.projection.quads)
-            )
+            x, y = self._corners()
+            xn, yn = x[[1, 2, 3, 0]], y[[1, 2, 3, 0]]
+            ex, ey = xn - x, yn - y
+            sign = np.sign((x * yn - xn * y).sum(axis=0))
+            self.cache["lines"] = (-ey * sign, ex * sign, (ey * x - ex * y) * sign)
         return self.cache["lines"]
 
-    def covered(self, x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Which points of a line-organised set (see :meth:`add_points`) a covering patch hides.
+    def covered(self, sets: Sequence[tuple[np.ndarray, ...]]) -> list[np.ndarray]:
+        """Coverage of line-organised point sets ``(x, y, a_weights, b_weights)``.
 
-        Point ``k`` of a line ``a -> b`` is covered when its fraction ``(k + 0.5) / n_per``
-        lies strictly inside the interval where the segment crosses a covering patch (the
-        segment clipped to the convex quad, Cyrus-Beck). Only covered points are expanded.
+        Point ``k`` of line ``j`` is covered when its fraction ``(k + 0.5) / n_per`` lies
+        strictly inside the interval where the segment crosses a covering patch (the segment
+        clipped to the convex quad, Cyrus-Beck). The clipping works on the edge functions of
+        the covering quad evaluated at the 4 corners of the covered one (the segment ends are
+        corner combinations, and the edge functions are affine); a pair whose corners all lie
+        outside one edge is rejected at once. Only covered points are expanded.
+
+        Returns
+        -------
+        list of ndarray
+            One ``(N, L, n_lines, n_per)`` bool array per set.
         """
+        outs = [np.zeros(x.shape, dtype=bool) for x, *_ in sets]
         n, l, l2 = self.covering_pairs()
-        nn, nlk, n_lines, n_per = x.shape
-        out = np.zeros(x.size, dtype=bool)
-        if n.size == 0:
-            return out.reshape(x.shape)
+        if n.size == 0 or not sets:
+            return outs
+        nlk = sets[0][0].shape[1]
         own = n * nlk + l  # flat (pose, link) rows
         cov = n * nlk + l2
-        a2 = a.reshape(nn * nlk, n_lines, 2)[own]  # (P, n_lines, 2)
-        b2 = b.reshape(nn * nlk, n_lines, 2)[own]
-        ax, ay, bx, by = a2[..., 0], a2[..., 1], b2[..., 0], b2[..., 1]
-        lo = np.zeros(ax.shape)
-        hi = np.ones(ax.shape)
-        empty = np.zeros(ax.shape, dtype=bool)
+        qx, qy = self._corners()
+        cx, cy = qx[:, own], qy[:, own]  # (4 corners, P)
+        # edge functions of the covering quad at the covered quad's corners: kk[e][c] (P,)
+        kk = []
+        outside = np.zeros(own.shape, dtype=bool)
+        for la, lb, lc in zip(*self._lines(), strict=True):
+            la, lb, lc = la[cov], lb[cov], lc[cov]
+            row = [la * cx[c] + lb * cy[c] + lc for c in range(4)]
+            outside |= np.maximum(np.maximum(row[0], row[1]), np.maximum(row[2], row[3])) <= 0
+            kk.append(row)
+        keep = np.flatnonzero(~outside)
+        if keep.size == 0:
+            return outs
+        if keep.size < own.size:
+            kk = [[v[keep] for v in row] for row in kk]
+            own = own[keep]
+        aw = np.concatenate([s[2] for s in sets])  # (J, 4)
+        bw = np.concatenate([s[3] for s in sets])
+        # Work with nlo = -lo: for slope >= 0 the bound is f > -ca / slope, i.e. nlo =
+        # min(nlo, ca / slope); slope == 0 then gives +inf (no bound), -inf (ca < 0: empty)
+        # or NaN (ca == 0, the segment on the edge line: empty, flagged after the loop).
+        nlo = np.zeros((aw.shape[0], keep.size))
+        hi = np.ones_like(nlo)
         with np.errstate(divide="ignore", invalid="ignore"):
-            for la, lb, lc in zip(*self._lines(), strict=True):
-                la, lb, lc = la[cov, None], lb[cov, None], lc[cov, None]
-                ca = la * ax + lb * ay + lc
-                cb = la * bx + lb * by + lc
-                slope = cb - ca
-                r = -ca / slope
-                lo = np.where(slope > 0, np.maximum(lo, r), lo)
-                hi = np.where(slope < 0, np.minimum(hi, r), hi)
-                empty |= (slope == 0) & (ca <= 0)
-        k_lo, k_hi = _fraction_range(lo, hi, n_per)
-        count = np.where(empty, 0, np.maximum(k_hi - k_lo + 1.0, 0.0)).astype(np.int64).ravel()
-        total = int(count.sum())
-        if total == 0:
-            return out.reshape(x.shape)
-        # ragged expansion of the covered points into flat indices
-        seg = np.repeat(np.arange(count.size), count)
-        start = np.cumsum(count) - count
-        k = np.arange(total) - start[seg] + k_lo.ravel().astype(np.int64)[seg]
-        out[(own[seg // n_lines] * n_lines + seg % n_lines) * n_per + k] = True
-        return out.reshape(x.shape)
+            for j in range(aw.shape[0]):
+                for e in range(4):
+                    ca = _weighted(aw[j], kk[e])
+                    cb = _weighted(bw[j], kk[e])
+                    slope = cb - ca
+                    r = ca / slope
+                    up = slope < 0
+                    np.minimum(nlo[j], np.where(up, np.inf, r), out=nlo[j])
+                    np.minimum(hi[j], np.where(up, -r, np.inf), out=hi[j])
+        empty = np.isnan(nlo)
+        lo = -nlo
+        row = 0
+        for (x, *_), out in zip(sets, outs, strict=True):
+            n_lines, n_per = x.shape[2:]
+            sl = slice(row, row + n_lines)
+            row += n_lines
+            k_lo, k_hi = _fraction_range(lo[sl], hi[sl], n_per)
+            k_lo = np.where(empty[sl], 0.0, k_lo)  # no NaN / inf reaches the integer cast
+            count = np.where(empty[sl], 0.0, np.maximum(k_hi - k_lo + 1.0, 0.0))
+            count = count.T.astype(np.int64).ravel()  # (P', n_lines) order
+            total = int(count.sum())
+            if total == 0:
+                continue
+            seg = np.repeat(np.arange(count.size), count)
+            start = np.cumsum(count) - count
+            k = np.arange(total) - start[seg] + k_lo.T.ravel().astype(np.int64)[seg]
+            flat = (own[seg // n_lines] * n_lines + seg % n_lines) * n_per + k
+            out.reshape(-1)[flat] = True
+        return outs
 
 
-class _ProjectedLikelihood:
+class _ProjectedLikelihood(ABC):
     """Common plumbing: states -> joint angles and pose -> projection."""
 
     def __init__(self, model: Any, state_space: StateSpace, clip_joints: bool) -> None:
@@ -334,6 +401,11 @@ class _ProjectedLikelihood:
         self.state_space = state_space
         self.clip_joints = bool(clip_joints)
 
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
     def project(self, states: np.ndarray) -> ProjectedStates:
         """Project ``(N, D)`` states once, for one or several likelihood terms."""
         theta, pose = self.state_space.to_render(states)
@@ -343,9 +415,13 @@ class _ProjectedLikelihood:
         """``log p(z | states[n])`` for every hypothesis: ``(N, D) -> (N,)``."""
         return self.log_likelihood_projected(self.project(states), observation)
 
+    @abstractmethod
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """The same from already projected states."""
-        raise NotImplementedError
+
+    @abstractmethod
+    def register_points(self, batch: ProjectedStates) -> None:
+        """Register this term's point sets with ``batch`` (see ``ProjectedStates.hidden``)."""
 
     def _projection_reference(self, states: np.ndarray) -> Any:
         theta, pose = self.state_space.to_render(states)
@@ -405,7 +481,7 @@ class EdgeLikelihood(_ProjectedLikelihood):
         state_space: StateSpace,
         *,
         n_samples: int = 8,
-        window: float = 8.0,
+        window: float = 6.0,
         sigma_e: float = 2.0,
         detection: float = 0.8,
         clutter: float = 0.1,
@@ -449,10 +525,16 @@ class EdgeLikelihood(_ProjectedLikelihood):
             wts[lat, :, a] = 1.0 - self._fractions
             wts[lat, :, b] = self._fractions
         self._weights = wts.reshape(2 * self.n_samples, 4)
+        eye = np.eye(4)
+        self._line_a = eye[[a for a, _ in _LATERALS]]
+        self._line_b = eye[[b for _, b in _LATERALS]]
         self._taps = [
             line_taps(o * math.pi / self.n_orient, self.window, self.sigma_e)
             for o in range(self.n_orient)
         ]
+        self._tap_total = sum(dx.size for dx, _, _ in self._taps)
+        self._tap_max = max(dx.size for dx, _, _ in self._taps)
+        self._tap_table: tuple | None = None
 
     @property
     def _cache_key(self) -> tuple:
@@ -486,6 +568,61 @@ class EdgeLikelihood(_ProjectedLikelihood):
         cache[key] = out
         return out
 
+    def _padded_edges(self, observation: Any) -> tuple[np.ndarray, int]:
+        """The edge map as float, zero-padded by the taps' reach (memoised), and the pad."""
+        cache = _obs_cache(observation)
+        key = ("EdgeLikelihood.padded", self.window)
+        if key not in cache:
+            edges = _image_field(observation, "edges").astype(bool)
+            pad = int(math.ceil(self.window * math.sqrt(2.0))) + 1
+            e = np.zeros((edges.shape[0] + 2 * pad, edges.shape[1] + 2 * pad))
+            e[pad:-pad, pad:-pad] = edges
+            cache[key] = (e, pad, int(edges.sum()))
+        return cache[key]
+
+    def _direct(
+        self, observation: Any, o: np.ndarray, py: np.ndarray, px: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`response` at a few query pixels, summed along their lines directly."""
+        e, pad, _ = self._padded_edges(observation)
+        wp = e.shape[1]
+        if self._tap_table is None or self._tap_table[0] != wp:
+            t_max = max(dx.size for dx, _, _ in self._taps)
+            off = np.zeros((self.n_orient, t_max), dtype=np.int64)
+            g = np.zeros((self.n_orient, t_max))
+            for i, (dx, dy, wt) in enumerate(self._taps):
+                off[i, : dx.size] = dy * wp + dx
+                g[i, : dx.size] = wt
+            self._tap_table = (wp, off, g)
+        _, off, g = self._tap_table
+        base = (py + pad) * wp + (px + pad)
+        return (e.ravel()[base[:, None] + off[o]] * g[o]).sum(axis=1)
+
+    def response_at(
+        self, observation: Any, o: np.ndarray, py: np.ndarray, px: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`response` at query pixels ``(o, py, px)`` (in-image), shape of ``o``.
+
+        Reads the memoised full array when there is one; for few queries (fewer tap reads
+        than building the array would take) sums along the lines directly instead.
+        """
+        cache = _obs_cache(observation)
+        if self._cache_key not in cache:
+            _, _, n_edges = self._padded_edges(observation)
+            h, w = _image_field(observation, "edges").shape
+            build = n_edges * self._tap_total + self.n_orient * h * w
+            if o.size * self._tap_max * 2 < build:
+                return self._direct(observation, o.ravel(), py.ravel(), px.ravel()).reshape(o.shape)
+        resp = self.response(observation)
+        h, w = resp.shape[1:]
+        return resp.ravel()[(o * h + py) * w + px]
+
+    @property
+    def line_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """The laterals as corner weights ``(2, 4)`` of their start and end (see
+        :meth:`ProjectedStates.add_points`)."""
+        return self._line_a, self._line_b
+
     def sample_points(self, quads: np.ndarray) -> tuple[np.ndarray, ...]:
         """Sample points, orientation index and usable flag of the laterals.
 
@@ -506,11 +643,8 @@ class EdgeLikelihood(_ProjectedLikelihood):
     def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
         key = ("edge_points", id(self))
         if key not in batch.cache:
-            q = batch.projection.quads
-            x, y, orient, ok = self.sample_points(q)
-            starts = q[:, :, [a for a, _ in _LATERALS]]
-            ends = q[:, :, [b for _, b in _LATERALS]]
-            batch.add_points(("edge", id(self)), x, y, starts, ends)
+            x, y, orient, ok = self.sample_points(batch.projection.quads)
+            batch.add_points(("edge", id(self)), x, y, *self.line_weights)
             batch.cache[key] = (x, y, orient, ok)
         return batch.cache[key]
 
@@ -520,37 +654,44 @@ class EdgeLikelihood(_ProjectedLikelihood):
 
     def counted(
         self, batch: ProjectedStates, image_shape: tuple[int, int]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Which sample points count and where they read the table.
+    ) -> tuple[np.ndarray, ...]:
+        """Which sample points count and where they read the response.
 
         Returns
         -------
         valid
             ``(N, L_sel, 2, K)`` bool: inside the image, on a long-enough lateral, not
             covered by a nearer patch (``L_sel`` = the sampled links).
-        flat
-            ``(N, L_sel, 2, K)`` int: flat index into :meth:`response` (clipped where invalid).
+        o, py, px
+            ``(N, L_sel, 2, K)`` int: orientation and pixel of each point (clipped into the
+            image where invalid), the index into :meth:`response`.
         """
         h, w = image_shape
         x, y, orient, ok = self._points(batch)
         hidden = batch.hidden(("edge", id(self)))
-        sel = self.links
-        x, y, orient, ok = x[:, sel], y[:, sel], orient[:, sel], ok[:, sel]
-        hidden = hidden[:, sel]
+        if self.links.size < x.shape[1]:  # a subset of the links is sampled
+            sel = self.links
+            x, y, orient, ok, hidden = (
+                x[:, sel],
+                y[:, sel],
+                orient[:, sel],
+                ok[:, sel],
+                hidden[:, sel],
+            )
         px = np.floor(x + 0.5).astype(np.int64)
         py = np.floor(y + 0.5).astype(np.int64)
         valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~hidden & ok[..., None]
-        flat = (orient[..., None] * h + np.clip(py, 0, h - 1)) * w + np.clip(px, 0, w - 1)
-        return valid, flat
+        o = np.broadcast_to(orient[..., None], valid.shape)
+        return valid, o, np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Edge log likelihood ``(N,)`` of projected hypotheses."""
-        resp = self.response(observation)
-        valid, flat = self.counted(batch, resp.shape[1:])
-        vals = resp.ravel()[flat]
-        vals *= self.gain
-        np.log1p(vals, out=vals)
-        return np.where(valid, vals, 0.0).sum(axis=(1, 2, 3))
+        shape = _image_field(observation, "edges").shape
+        valid, o, py, px = self.counted(batch, shape)
+        vals = np.zeros(valid.shape)
+        resp = self.response_at(observation, o[valid], py[valid], px[valid])
+        vals[valid] = np.log1p(self.gain * resp)
+        return vals.sum(axis=(1, 2, 3))
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
@@ -576,7 +717,10 @@ class EdgeLikelihood(_ProjectedLikelihood):
                     o = int(math.floor(math.atan2(vx, -vy) / step + 0.5)) % self.n_orient
                     dx, dy, wt = self._taps[o]
                     bx, by = float(quads[l, b_i, 0]), float(quads[l, b_i, 1])
-                    cover = _covering_intervals(ax, ay, bx, by, quads, depth, l)
+                    lat = _LATERALS.index((a_i, b_i))
+                    cover = _covering_intervals(
+                        self._line_a[lat], self._line_b[lat], quads, depth, l
+                    )
                     for k, f in enumerate(self._fractions.tolist()):
                         x, y = (1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by
                         px, py = math.floor(x + 0.5), math.floor(y + 0.5)
@@ -654,8 +798,6 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         self._w_row_b = np.stack([0 * rows, 0 * rows, rows, 1 - rows], axis=1)
         # corner weights (G, 4) of P(u, v) and of its two partial derivatives
         self._w_point = np.stack([(1 - u) * (1 - v), (1 - u) * v, u * v, u * (1 - v)], axis=1)
-        self._w_du = np.stack([-(1 - v), -v, v, 1 - v], axis=1)
-        self._w_dv = np.stack([-(1 - u), 1 - u, u, -u], axis=1)
 
     def quadrature(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Quadrature points ``x, y`` and area weights, each ``(N, L, n_v, n_u)``.
@@ -667,24 +809,33 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         n, l = quads.shape[:2]
         nu, nv = self.grid
         x, y = _combine(quads, self._w_point)
-        dux, duy = _combine(quads, self._w_du)
-        dvx, dvy = _combine(quads, self._w_dv)
-        det = np.abs(dux * dvy - duy * dvx)
+        # P = a + b u + c v + d uv, so det dP/d(u, v) = b x c + u (b x d) + v (d x c) is
+        # bilinear: interpolate its four corner values like the points themselves.
+        c0, c1, c2, c3 = (quads[:, :, i] for i in range(4))
+        du0, du1 = c3 - c0, c2 - c1  # dP/du at v = 0 and v = 1
+        dv0, dv1 = c1 - c0, c2 - c3  # dP/dv at u = 0 and u = 1
+
+        def cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+            return p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
+
+        corner_det = np.stack(
+            [cross(du0, dv0), cross(du1, dv0), cross(du1, dv1), cross(du0, dv1)], axis=-1
+        )  # at (u, v) = (0, 0), (0, 1), (1, 1), (1, 0): the corner order of the weights
+        det = np.abs(corner_det.reshape(n * l, 4) @ self._w_point.T)
         det *= 1.0 / self._w_point.shape[0]
         shape = (n, l, nv, nu)
         return x.reshape(shape), y.reshape(shape), det.reshape(shape)
 
-    def row_ends(self, quads: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Ends (u = 0 and u = 1) of the quadrature grid rows, ``(N, L, n_v, 2)`` each."""
-        ax, ay = _combine(quads, self._w_row_a)
-        bx, by = _combine(quads, self._w_row_b)
-        return np.stack([ax, ay], axis=-1), np.stack([bx, by], axis=-1)
+    @property
+    def line_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """The quadrature grid rows (u = 0 and u = 1 ends) as corner weights ``(n_v, 4)``."""
+        return self._w_row_a, self._w_row_b
 
     def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
         key = ("area_points", id(self))
         if key not in batch.cache:
             x, y, wt = self.quadrature(batch.projection.quads)
-            batch.add_points(("area", id(self)), x, y, *self.row_ends(batch.projection.quads))
+            batch.add_points(("area", id(self)), x, y, *self.line_weights)
             batch.cache[key] = (x, y, wt)
         return batch.cache[key]
 
@@ -737,16 +888,14 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         h, w = img.shape
         out = np.zeros(proj.quads.shape[0])
         x_all, y_all, wt_all = self.quadrature(proj.quads)  # (N, L, n_v, n_u)
-        row_a, row_b = self.row_ends(proj.quads)
         nu, nv = self.grid
         for n in range(proj.quads.shape[0]):
             quads, depth = proj.quads[n], proj.depth[n]
             area = inter = 0.0
             for l in range(quads.shape[0]):
                 for j in range(nv):
-                    ax, ay = float(row_a[n, l, j, 0]), float(row_a[n, l, j, 1])
-                    bx, by = float(row_b[n, l, j, 0]), float(row_b[n, l, j, 1])
-                    ranges = _ranges(_covering_intervals(ax, ay, bx, by, quads, depth, l), nu)
+                    cover = _covering_intervals(self._w_row_a[j], self._w_row_b[j], quads, depth, l)
+                    ranges = _ranges(cover, nu)
                     for i in range(nu):
                         x, y = float(x_all[n, l, j, i]), float(y_all[n, l, j, i])
                         px, py = math.floor(x + 0.5), math.floor(y + 0.5)
@@ -797,6 +946,11 @@ class CombinedLikelihood:
     def state_space(self) -> StateSpace:
         """The shared state space."""
         return self.terms[0][0].state_space
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """``sum_i w_i log p_i(z | states[n])``: ``(N, D) -> (N,)``."""

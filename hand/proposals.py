@@ -190,6 +190,11 @@ class ManifoldProposal:
         self.basis_tolerance = float(basis_tolerance)
         self._precompute()
 
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
     @staticmethod
     def _check_edges(edges: Iterable[tuple[int, int]], bases: np.ndarray) -> np.ndarray:
         try:
@@ -460,6 +465,11 @@ class RandomSearchProposal:
         self._g = Gaussian(self.cov)
         self.center: np.ndarray | None = None
         self._used_center: np.ndarray | None = None
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
 
     @classmethod
     def from_joint_sigma(

@@ -68,3 +68,17 @@ for name, options in methods.items():
 # --8<-- [end:library]
 
 assert np.all(np.isfinite(result.means)) and result.n_frames == N_FRAMES
+
+# --8<-- [start:config]
+# The same comparison as an experiment file, through the command line's entry point:
+#   handsmc run docs/examples/swap_proposal.yaml --out runs/swap_proposal
+from pathlib import Path
+
+from experiments.cli import main
+
+config = Path(__file__).with_name("swap_proposal.yaml")
+quick = ["--set", f"sequence.n_frames={N_FRAMES}", "--set", "methods.*.n_particles=20",
+         "--set", "output.animation=false"] if QUICK else []
+assert main(["run", str(config), "--out", "runs/swap_proposal", "--quiet", *quick]) == 0
+# --8<-- [end:config]
+assert Path("runs/swap_proposal/summary.json").is_file()

@@ -79,6 +79,7 @@ def test_wrong_trajectory_header_is_a_clear_cli_error(tiny_dir, tmp_path, capsys
     msg = summary["methods"]["cond"]["failed"]["0"]
     assert str(bad) in msg and "missing columns: ['thumb_cmc_rot']" in msg
     assert "unknown columns: ['index_mcp_typo']" in msg
+    assert "SequenceError" in (tmp_path / "o" / "cond" / "error_seed0.txt").read_text()
 
 
 def test_config_errors_exit_2_with_message(tiny_dir, capsys):

@@ -101,7 +101,8 @@ MALFORMED = [
      ["methods[1].likelihood", "bad params for likelihood 'edge'", "window"]),
     ("    prior: gaussian_ax\n", "",
      ["methods[1].prior", "field required"]),
-    ("    proposal: bootstrap\n", "    proposal: bootstrap\n    resampler: {name: systematic, x: 1}\n",
+    ("    proposal: bootstrap\n",
+     "    proposal: bootstrap\n    resampler: {name: systematic, x: 1}\n",
      ["methods[0].resampler.x", "unknown field", "allowed fields: name, params"]),
 ]  # fmt: skip
 

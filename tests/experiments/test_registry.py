@@ -103,7 +103,9 @@ def test_missing_context_is_a_clear_error(user_module):
 def test_entry_point_group(tmp_path, monkeypatch, user_module):
     dist = tmp_path / "my_handsmc_plugins-0.1.dist-info"
     dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-handsmc-plugins\nVersion: 0.1\n")
+    (dist / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: my-handsmc-plugins\nVersion: 0.1\n"
+    )
     (dist / "entry_points.txt").write_text(
         textwrap.dedent(
             f"""\

@@ -62,11 +62,28 @@ def test_vectorised_equals_per_hypothesis_reference(setup):
     theta, obs = setup.frames[4]
     x = _perturbed(setup.space, theta, 15.0, 12, rng)
     x[:, :2] += rng.normal(0, 8, (12, 2))
-    x[0, :2] = [-30.0, 400.0]  # partly outside the image
-    for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
+    x[0, :2] = [-30.0, 400.0]  # entirely outside the image
+    x[1, :2] = [15.0, 110.0]  # partly outside the image
+    fingers = EdgeLikelihood(setup.model, setup.space, links=["index_distal", "palm"])
+    for lik in (setup.edge, setup.area, setup.overlap, setup.combined, fingers):
         fast = lik.log_likelihood(x, obs)
         ref = lik.log_likelihood_reference(x, obs)
         np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+    part, full = fingers.log_likelihood(x, obs), setup.edge.log_likelihood(x, obs)
+    assert part[0] == full[0] == 0.0  # hypothesis 0 lies outside the image: no information
+    assert np.all(part[1:] < full[1:])
+
+
+def test_reference_agrees_on_flat_poses_with_collinear_patch_borders(setup):
+    # open hand: parents and children share straight borders, depths tie (the degenerate
+    # cases of the clipping)
+    theta, obs = setup.frames[0]
+    poses = np.stack([named_pose("open"), named_pose("spread"), named_pose("point")])
+    x = setup.space.from_render(poses, np.tile(POSE, (3, 1)))
+    for lik in (setup.edge, setup.area, setup.overlap):
+        np.testing.assert_allclose(
+            lik.log_likelihood(x, obs), lik.log_likelihood_reference(x, obs), rtol=0, atol=1e-9
+        )
 
 
 def test_batch_scores_equal_single_scores(setup):
@@ -120,7 +137,7 @@ def test_hidden_finger_moving_does_not_change_the_score(setup):
     quads = batch.projection.quads
     qx, qy, _ = dense.quadrature(quads)
     tip = setup.model.link_names.index("middle_distal")
-    assert batch.covered(qx, qy, *dense.row_ends(quads))[:, tip].all()
+    assert batch.covered([(qx, qy, *dense.line_weights)])[0][:, tip].all()
     for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
         s = lik.log_likelihood(x, obs)
         np.testing.assert_allclose(s, s[0], rtol=0, atol=1e-9)
@@ -145,7 +162,7 @@ def test_occluded_points_contribute_nothing():
     assert np.ptp(inner, axis=(1, 2)).max() < 1e-12 and inner.min() > 0
     ex, ey, orient, ok = edge.sample_points(batch.projection.quads)
     assert ex.min() > 20 and ex.max() < 300 and ey.min() > 20 and ey.max() < 220
-    visible, _ = edge.counted(batch, (240, 320))
+    visible = edge.counted(batch, (240, 320))[0]
     assert ok.all() and 0 < visible.sum() < visible.size  # some points are covered
     per_point = np.broadcast_to(inner[:, 0, 0][orient][..., None], visible.shape)
     np.testing.assert_allclose(edge.log_likelihood(x, obs), per_point[visible].sum())
@@ -190,6 +207,9 @@ def test_response_is_memoised_per_observation_and_matches_its_definition(setup):
         ok = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
         expected = (wt[ok] * obs.edges[qy[ok], qx[ok]]).sum()
         assert r1[o, y, x] == pytest.approx(expected, abs=1e-12)
+    # the direct per-query path (used for few queries) agrees with the full array
+    o, y, x = rng.integers(16, size=500), rng.integers(h, size=500), rng.integers(w, size=500)
+    np.testing.assert_allclose(setup.edge._direct(obs, o, y, x), r1[o, y, x], atol=1e-12)
 
 
 def test_same_likelihood_serves_the_configuration_space(setup):
