@@ -1,3 +1,6 @@
+# The handsmc documentation site: `mkdocs build --strict` (tests/test_docs.py runs it).
+# MkDocs + mkdocstrings (griffe reads the packages statically, nothing heavy is imported);
+# docs/_ext holds the build's hooks and griffe extension (not pages).
 site_name: handsmc
 site_description: >-
   Sequential Monte Carlo tracking of articulated objects: capturing natural hand articulation
@@ -7,6 +10,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   _ext/
+  make_hand_images.py
 validation:
   nav:
     omitted_files: warn
@@ -81,7 +85,19 @@ plugins:
 nav:
   - Home: index.md
   - Concepts: concepts.md
-  - Natural motion on real data: natural_motion.md
+  - The hand model: hand_model.md
+  - The configuration space: configuration_space.md
+  - Tutorials:
+      - 1. Swap the proposal: tutorial_swap_proposal.md
+      - 2. Another articulated object: tutorial_other_object.md
+      - 3. Your own glove data: tutorial_glove_csv.md
+      - 4. Your own plug-in: tutorial_plugin.md
+      - 5. Your own video frames: tutorial_video_frames.md
+      - 6. A sweep on Dask: tutorial_dask_sweep.md
+  - Running experiments: running_experiments.md
+  - Results:
+      - The paper's comparison: results.md
+      - Natural motion on real data: natural_motion.md
   - API reference:
       - api/index.md
       - smc: api/smc.md

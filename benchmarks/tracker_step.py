@@ -88,7 +88,11 @@ def _observation(parts: dict):
 
 
 def _time_steps(parts: dict, n: int, steps: int, weighting: str, seed: int) -> float:
-    """Median seconds of one ``ParticleFilter.step`` (after a first, untimed frame)."""
+    """Fastest seconds of one ``ParticleFilter.step`` (after a first, untimed frame).
+
+    The minimum over repeats, as ``timeit`` reports: on a shared machine the slower repeats
+    measure the other processes.
+    """
     pf = smc.ParticleFilter(
         initial=parts["initial"], prior=parts["prior"], likelihood=parts["likelihood"],
         proposal=parts["proposal"], n_particles=n, weighting=weighting, ess_threshold=1.0,
@@ -101,7 +105,7 @@ def _time_steps(parts: dict, n: int, steps: int, weighting: str, seed: int) -> f
         t0 = time.perf_counter()
         pf.step(o)
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(np.min(times))
 
 
 def _time_likelihood(parts: dict, states: np.ndarray, repeats: int) -> float:
@@ -111,7 +115,7 @@ def _time_likelihood(parts: dict, states: np.ndarray, repeats: int) -> float:
         t0 = time.perf_counter()
         parts["likelihood"].log_likelihood(states, o)
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(np.min(times))
 
 
 def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]) -> dict:
@@ -123,9 +127,12 @@ def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]
     sub = parts["initial"].sample(ref_subset, rng)
     obs = _observation(parts)
     fast = lik.log_likelihood(sub, obs)
-    t0 = time.perf_counter()
-    ref = lik.log_likelihood_reference(sub, obs)
-    ref_per_hyp = (time.perf_counter() - t0) / ref_subset
+    ref_times = []
+    for _ in range(3):  # the fastest of 3 repeats, as for the fast path
+        t0 = time.perf_counter()
+        ref = lik.log_likelihood_reference(sub, obs)
+        ref_times.append(time.perf_counter() - t0)
+    ref_per_hyp = float(np.min(ref_times)) / ref_subset
     max_diff = float(np.max(np.abs(fast - ref)))
 
     out: dict = {"steps_per_s": {}, "speedup_vs_reference": {}, "likelihood_speedup": {},

@@ -52,8 +52,30 @@ def sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     centre = b.mean(axis=0) if b.shape[0] else np.zeros(b.shape[1])
     a = a - centre
     b = b - centre
-    d = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * (a @ b.T)
-    return np.maximum(d, 0.0)
+    d = a @ (-2.0 * b).T  # in place from here: (M, N) temporaries dominate the cost
+    d += (a * a).sum(1)[:, None]
+    d += (b * b).sum(1)[None, :]
+    return np.maximum(d, 0.0, out=d)
+
+
+def log_add_exp(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``log(exp(a) + exp(b))`` elementwise, several times faster than ``np.logaddexp``.
+
+    ``max + log(1 + exp(-|a - b|))`` with ``log`` instead of ``log1p``: the absolute error is
+    a few ulps of 1, far below the precision of log densities of magnitude ~1-1000.
+    """
+    m = np.maximum(a, b)
+    t = np.minimum(a, b)
+    with np.errstate(invalid="ignore"):
+        t -= m  # -|a - b|; nan where both are -inf
+        np.exp(t, out=t)
+        t += 1.0
+        np.log(t, out=t)
+        t += m
+    if not np.isfinite(t).all():
+        # both -inf: the sum of two zero densities is zero (not nan)
+        t[np.isneginf(a) & np.isneginf(b)] = -np.inf
+    return t
 
 
 class Gaussian:

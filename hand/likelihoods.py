@@ -599,23 +599,39 @@ class EdgeLikelihood(_ProjectedLikelihood):
         return (e.ravel()[base[:, None] + off[o]] * g[o]).sum(axis=1)
 
     def response_at(
-        self, observation: Any, o: np.ndarray, py: np.ndarray, px: np.ndarray
+        self,
+        observation: Any,
+        o: np.ndarray,
+        py: np.ndarray,
+        px: np.ndarray,
+        valid: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`response` at query pixels ``(o, py, px)`` (in-image), shape of ``o``.
 
         Reads the memoised full array when there is one; for few queries (fewer tap reads
-        than building the array would take) sums along the lines directly instead.
+        than building the array would take) sums along the lines directly instead. Where
+        ``valid`` is given and False the result is 0.
         """
         cache = _obs_cache(observation)
         if self._cache_key not in cache:
             _, _, n_edges = self._padded_edges(observation)
             h, w = _image_field(observation, "edges").shape
             build = n_edges * self._tap_total + self.n_orient * h * w
-            if o.size * self._tap_max * 2 < build:
-                return self._direct(observation, o.ravel(), py.ravel(), px.ravel()).reshape(o.shape)
+            m = o.size if valid is None else int(np.count_nonzero(valid))
+            if m * self._tap_max * 2 < build:
+                if valid is None:
+                    return self._direct(observation, o.ravel(), py.ravel(), px.ravel()).reshape(
+                        o.shape
+                    )
+                out = np.zeros(o.shape)
+                out[valid] = self._direct(observation, o[valid], py[valid], px[valid])
+                return out
         resp = self.response(observation)
         h, w = resp.shape[1:]
-        return resp.ravel()[(o * h + py) * w + px]
+        out = resp.ravel()[(o * h + py) * w + px]
+        if valid is not None:
+            out[~valid] = 0.0
+        return out
 
     @property
     def line_weights(self) -> tuple[np.ndarray, np.ndarray]:
@@ -688,9 +704,9 @@ class EdgeLikelihood(_ProjectedLikelihood):
         """Edge log likelihood ``(N,)`` of projected hypotheses."""
         shape = _image_field(observation, "edges").shape
         valid, o, py, px = self.counted(batch, shape)
-        vals = np.zeros(valid.shape)
-        resp = self.response_at(observation, o[valid], py[valid], px[valid])
-        vals[valid] = np.log1p(self.gain * resp)
+        vals = self.response_at(observation, o, py, px, valid)  # 0 where not valid
+        vals *= self.gain
+        np.log1p(vals, out=vals)  # log 1 = 0 where not valid
         return vals.sum(axis=(1, 2, 3))
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:

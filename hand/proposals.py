@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from scipy.special import logsumexp
 
-from hand._gaussian import Gaussian, as_covariance, check_covariance, sq_dist
+from hand._gaussian import Gaussian, as_covariance, check_covariance, log_add_exp, sq_dist
 from hand.manifolds import project_onto_segments
 from hand.state_space import StateSpace
 
@@ -239,6 +239,7 @@ class ManifoldProposal:
         self._inc = np.full((m, width), -1, dtype=np.int64)
         for i, lst in enumerate(inc):
             self._inc[i, : len(lst)] = lst
+        self._parent_memo: tuple | None = None
         self._log_eps = np.log(self.defensive_fraction) if self.defensive_fraction else -np.inf
         self._log_1m_eps = np.log1p(-self.defensive_fraction)
 
@@ -369,7 +370,23 @@ class ManifoldProposal:
     def _mix(self, pose_term: np.ndarray, man: np.ndarray, dfn: np.ndarray) -> np.ndarray:
         if self.defensive_fraction == 0.0:
             return pose_term + man
-        return pose_term + np.logaddexp(self._log_1m_eps + man, self._log_eps + dfn)
+        return pose_term + log_add_exp(self._log_1m_eps + man, self._log_eps + dfn)
+
+    def _parent_side(self, par: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per-parent precomputations (manifold location, whitened pose and articulation).
+
+        A filter evaluates the pairwise density in blocks of children against the same
+        parents; the last parents' results are memoised, keyed by a copy of the parents
+        (an O(N D) comparison against the O(N E) location it saves).
+        """
+        cached = self._parent_memo
+        if cached is not None and cached[0].shape == par.shape and np.array_equal(cached[0], par):
+            return cached[1]
+        p = self.state_space.pose_dim
+        e, s, at = self.locate(par[:, p:])
+        out = (e, s, at, self._pose.whiten(par[:, :p]), self._defensive.whiten(par[:, p:]))
+        self._parent_memo = (par.copy(), out)
+        return out
 
     def log_density(
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
@@ -378,9 +395,7 @@ class ManifoldProposal:
         d, p = self.state_space.dim, self.state_space.pose_dim
         new = _check_states(new, d, "new")
         par = _check_states(parents, d, "parents")
-        e, s, at = self.locate(par[:, p:])
-        pose_w = self._pose.whiten(par[:, :p])
-        def_w = self._defensive.whiten(par[:, p:])
+        e, s, at, pose_w, def_w = self._parent_side(par)
 
         def block(nb: np.ndarray) -> np.ndarray:
             pose_term = self._pose.log_norm - 0.5 * sq_dist(self._pose.whiten(nb[:, :p]), pose_w)

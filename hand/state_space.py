@@ -24,6 +24,7 @@ import numpy as np
 
 __all__ = ["StateSpace", "POSE_LABELS"]
 
+#: Column names of each global-pose layout (the ``pose`` argument of :class:`StateSpace`).
 POSE_LABELS: dict[str, tuple[str, ...]] = {
     "none": (),
     "translation": ("tx", "ty"),

@@ -46,7 +46,7 @@ SCRIPTS = sorted(p for p in EXAMPLES.glob("*.py") if not p.name.startswith("_"))
 # Plug-in modules imported by a tutorial (not tutorials themselves).
 LIBRARY_MODULES = {"my_plugins.py"}
 # Tutorials that take more than a few seconds even in quick mode (they still run in CI).
-SLOW_SCRIPTS = {"dask_sweep.py", "quickstart.py", "glove_csv.py"}
+SLOW_SCRIPTS = {"dask_sweep.py", "quickstart.py"}
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -94,7 +94,7 @@ def extract_blocks(page: Path) -> list[Block]:
             and lines[j].strip().strip(fence[0]) == ""
             and len(lines[j]) - len(lines[j].lstrip()) <= len(indent)
         ):
-            body.append(lines[j][len(indent):] if lines[j].startswith(indent) else lines[j])
+            body.append(lines[j][len(indent) :] if lines[j].startswith(indent) else lines[j])
             j += 1
         if j == len(lines):
             raise AssertionError(f"{_rel(page)}:{i + 1}: unclosed code fence")
@@ -112,7 +112,10 @@ def _blocks_of(lang: str) -> list[Block]:
 
 
 def _pages_with(lang: str) -> list[Path]:
-    return [p for p in PAGES if any(b.lang == lang and not b.is_snippet for b in extract_blocks(p))]
+    return [
+        p for p in PAGES
+        if any(b.lang == lang and not (b.is_snippet or b.skip) for b in extract_blocks(p))
+    ]  # fmt: skip
 
 
 def _griffe_api():
@@ -158,9 +161,9 @@ def test_every_public_module_class_function_and_method_has_a_docstring():
 def test_every_public_constant_has_a_docstring():
     """A constant in ``__all__`` is documented by a ``#:`` comment above it or a string
     literal right after it (what the API reference shows as its description)."""
-    missing = sorted({
-        obj.path for _, obj in _public_objects() if obj.is_attribute and not _has_doc(obj)
-    })
+    missing = sorted(
+        {obj.path for _, obj in _public_objects() if obj.is_attribute and not _has_doc(obj)}
+    )
     assert not missing, (
         "public constants without a docstring (add a '#: ...' comment line right above the "
         "assignment):\n  " + "\n  ".join(missing)
@@ -174,8 +177,7 @@ def test_api_model_sees_every_public_module():
     for name in PACKAGES:
         seen = {m.path for m in api.public_modules(pkgs[name])}
         on_disk = {name} | {
-            f"{name}.{p.stem}" for p in (ROOT / name).glob("*.py")
-            if not p.stem.startswith("_")
+            f"{name}.{p.stem}" for p in (ROOT / name).glob("*.py") if not p.stem.startswith("_")
         }
         assert on_disk <= seen, f"modules missing from the API reference: {on_disk - seen}"
 
@@ -344,7 +346,8 @@ def _public_module_names() -> list[str]:
         names.append(pkg)
         mod = importlib.import_module(pkg)
         names += [
-            f"{pkg}.{m.name}" for m in pkgutil.iter_modules(mod.__path__)
+            f"{pkg}.{m.name}"
+            for m in pkgutil.iter_modules(mod.__path__)
             if not m.name.startswith("_")
         ]
     return names

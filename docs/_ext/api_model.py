@@ -34,7 +34,8 @@ def load_packages(root: str | Path) -> dict[str, Any]:
             allow_inspection=False,
         )
         for name in PACKAGES:
-            loader.load(name)
+            if name not in loader.modules_collection.members:  # loading twice would re-parse
+                loader.load(name)
         loader.resolve_aliases(implicit=False, external=False)
         _CACHE[key] = {name: loader.modules_collection.members[name] for name in PACKAGES}
     return _CACHE[key]
@@ -56,7 +57,8 @@ def exported(module: Any) -> list[tuple[str, Any]]:
         names = [n if isinstance(n, str) else n.name for n in module.exports]
     else:
         names = [
-            n for n, m in module.members.items()
+            n
+            for n, m in module.members.items()
             if not n.startswith("_") and not m.is_alias and not m.is_module
         ]
     out = []
@@ -64,7 +66,9 @@ def exported(module: Any) -> list[tuple[str, Any]]:
         try:
             obj = module.members[name]
         except KeyError:
-            raise KeyError(f"{module.path}.__all__ lists {name!r}, which it does not define")
+            raise KeyError(
+                f"{module.path}.__all__ lists {name!r}, which it does not define"
+            ) from None
         out.append((name, obj.final_target if obj.is_alias else obj))
     return out
 

@@ -131,19 +131,24 @@ def process(pkg: Any, collection: Any) -> None:
 
 
 class HandsmcDocs(griffe.Extension):
-    """Runs :func:`process` once all of ``smc``, ``hand`` and ``experiments`` are loaded.
+    """Runs :func:`process` on every loaded package of ``smc``, ``hand`` and ``experiments``.
 
-    Cross-package references (``hand`` docstrings naming ``smc`` classes) need every package
-    loaded first, so the first package to finish loading pulls in the others.
+    Cross-package references (``hand`` docstrings naming ``smc`` classes) need the sibling
+    packages loaded first, so the first package to finish loading pulls in the others (their
+    own events are queued meanwhile) and then every queued package is processed. Processing
+    is idempotent, so a package loaded twice is simply processed again.
     """
 
     def __init__(self) -> None:
         self._busy = False
-        self._done: set[str] = set()
+        self._pending: list[Any] = []
 
     def on_package(self, *, pkg: Any, loader: Any, **kwargs: Any) -> None:
-        """Load the sibling packages, then process every package not processed yet."""
-        if self._busy or pkg.name not in PACKAGES:
+        """Queue ``pkg``; unless already busy, load missing siblings and process the queue."""
+        if pkg.name not in PACKAGES:
+            return
+        self._pending.append(pkg)
+        if self._busy:
             return
         self._busy = True
         try:
@@ -153,10 +158,7 @@ class HandsmcDocs(griffe.Extension):
                         loader.load(name)
                     except Exception:  # noqa: BLE001 - a package not installed: skip it
                         continue
-            for name in PACKAGES:
-                if name in self._done or name not in loader.modules_collection.members:
-                    continue
-                self._done.add(name)
-                process(loader.modules_collection.members[name], loader.modules_collection)
+            while self._pending:
+                process(self._pending.pop(0), loader.modules_collection)
         finally:
             self._busy = False

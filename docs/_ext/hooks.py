@@ -30,7 +30,7 @@ def _drop(nav: list[Any], page: str) -> list[Any]:
     out = []
     for item in nav:
         if isinstance(item, dict):
-            (title, value), = item.items()
+            ((title, value),) = item.items()
             if value == page:
                 continue
             if isinstance(value, list):

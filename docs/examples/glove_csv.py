@@ -6,6 +6,8 @@ repeated when the glove is slower than the logger). With your own files, start a
 ``HANDSMC_DOCS_QUICK=1`` uses short recordings and fewer bases.
 """
 
+# ruff: noqa: E402 - each tutorial section imports what it shows, where it shows it
+
 import os
 
 import numpy as np
@@ -22,7 +24,7 @@ from hand.motion_synthetic import generate_natural_motion
 # 1. Three recordings in the glove's own format (stand-ins for your files).
 rng = np.random.default_rng(0)
 glove_names = {name: "".join(part.title() for part in name.split("_")) for name in JOINT_NAMES}
-flexion = [n for n in JOINT_NAMES if not n.endswith(("_abd", "cmc_abd"))]  # flexion-like joints
+flexion = [n for n in JOINT_NAMES if not n.endswith("_abd")]  # flexion joints, thumb rotation
 paths = []
 for k in range(3):
     motion = generate_natural_motion(NaturalMotionModel.default(), SECONDS * 90, rng, rate_hz=90)
@@ -63,6 +65,9 @@ print(model, "explained variance", model.explained_variance_ratio.sum().round(3)
 model.save("my_model.json")
 assert NaturalMotionModel.load("my_model.json").n_components == model.n_components
 # --8<-- [end:learn]
+# The declared format undoes the glove's conventions exactly (the last file, row by row).
+every = np.arange(len(motion.angles)) // 3 * 3
+assert np.allclose(load_csv_trajectory(paths[-1], fmt).angles, motion.angles[every], atol=1e-3)
 
 # --8<-- [start:use]
 # 5. Use it: any experiment takes the file as its configuration-space model.
@@ -71,9 +76,35 @@ from pathlib import Path
 from experiments.cli import main
 
 config = Path(__file__).with_name("swap_proposal.yaml")
-quick = ["--set", "sequence.n_frames=5", "--set", "methods.*.n_particles=20",
-         "--set", "output.animation=false"] if QUICK else []
-assert main(["run", str(config), "--out", "runs/my_model", "--quiet",
-             "--set", "motion_model.source=file", "--set", "motion_model.path=my_model.json",
-             *quick]) == 0
+quick = (
+    [
+        "--set",
+        "sequence.n_frames=5",
+        "--set",
+        "methods.*.n_particles=20",
+        "--set",
+        "output.animation=false",
+        "--set",
+        "output.plots=false",
+    ]
+    if QUICK
+    else []
+)
+assert (
+    main(
+        [
+            "run",
+            str(config),
+            "--out",
+            "runs/my_model",
+            "--quiet",
+            "--set",
+            "motion_model.source=file",
+            "--set",
+            "motion_model.path=my_model.json",
+            *quick,
+        ]
+    )
+    == 0
+)
 # --8<-- [end:use]

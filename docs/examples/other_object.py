@@ -5,6 +5,8 @@ The spec file ``hand/specs/figure2d.yaml`` describes a torso, a head, two 2-link
 the experiment runner knows it is not a hand. ``HANDSMC_DOCS_QUICK=1`` shrinks the run.
 """
 
+# ruff: noqa: E402 - each tutorial section imports what it shows, where it shows it
+
 import os
 import shutil
 from pathlib import Path
@@ -12,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
-N_FRAMES = 8 if QUICK else 90
-N_PARTICLES = 60 if QUICK else 500
+N_FRAMES = 5 if QUICK else 90
+N_PARTICLES = 40 if QUICK else 500
 
 # --8<-- [start:library]
 import smc
@@ -32,9 +34,14 @@ print(model.joint_names)
 
 # A motion: the arms wave, one leg steps; angles within the spec's joint limits.
 t = np.arange(N_FRAMES) / 30.0
-wave = {"left_shoulder": 60 + 50 * np.sin(2 * t), "left_elbow": 40 + 30 * np.sin(3 * t),
-        "right_shoulder": -60 - 50 * np.sin(2 * t + 1), "right_elbow": -40 - 30 * np.sin(3 * t),
-        "left_hip": 20 + 15 * np.sin(1.5 * t), "left_knee": -30 - 25 * np.sin(1.5 * t)}
+wave = {
+    "left_shoulder": 60 + 50 * np.sin(2 * t),
+    "left_elbow": 40 + 30 * np.sin(3 * t),
+    "right_shoulder": -60 - 50 * np.sin(2 * t + 1),
+    "right_elbow": -40 - 30 * np.sin(3 * t),
+    "left_hip": 20 + 15 * np.sin(1.5 * t),
+    "left_knee": -30 - 25 * np.sin(1.5 * t),
+}
 truth = np.zeros((N_FRAMES, model.n_joints))
 for name, values in wave.items():
     truth[:, model.joint_names.index(name)] = values
@@ -42,7 +49,8 @@ truth = model.clip(truth)
 poses = np.tile([160.0, 120.0], (N_FRAMES, 1))
 
 rng = np.random.default_rng(1)
-renderer = SyntheticRenderer(spec, (240, 320), rng=rng, background=clutter_background((240, 320), rng, n_shapes=30))
+background = clutter_background((240, 320), rng, n_shapes=30)
+renderer = SyntheticRenderer(spec, (240, 320), rng=rng, background=background)
 frames = renderer.render_sequence(truth, poses, rng).images
 observations = [ObservationPipeline().process(image) for image in frames]
 
@@ -54,8 +62,14 @@ likelihood = CombinedLikelihood(
 )
 start = space.from_render(truth[:1], poses[:1])[0]
 initial = smc.GaussianInitial(start, np.diag(np.r_[4.0, 4.0, np.full(model.n_joints, 9.0)]))
-pf = smc.ParticleFilter(initial=initial, prior=prior, likelihood=likelihood,
-                        n_particles=N_PARTICLES, ess_threshold=1.0, seed=0)
+pf = smc.ParticleFilter(
+    initial=initial,
+    prior=prior,
+    likelihood=likelihood,
+    n_particles=N_PARTICLES,
+    ess_threshold=1.0,
+    seed=0,
+)
 result = pf.run(observations)
 
 angles, pose = space.to_render(result.means)
@@ -78,7 +92,22 @@ shutil.copy(Path(__file__).with_name("other_object.yaml"), "other_object.yaml")
 
 from experiments.cli import main
 
-quick = ["--set", "methods.*.n_particles=30", "--set", "seeds=[0]"] if QUICK else []
+quick = (
+    [
+        "--set",
+        "methods.*.n_particles=20",
+        "--set",
+        "seeds=[0]",
+        "--set",
+        "sequence.n_frames=4",
+        "--set",
+        "output.animation=false",
+        "--set",
+        "output.plots=false",
+    ]
+    if QUICK
+    else []
+)
 assert main(["run", "other_object.yaml", "--out", "runs/figure", "--quiet", *quick]) == 0
 # --8<-- [end:config]
 assert Path("runs/figure/summary.json").is_file()

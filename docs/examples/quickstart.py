@@ -22,8 +22,10 @@ out = Path("handsmc-demo")
 summary = json.loads((out / "summary.json").read_text())
 for name, method in summary["methods"].items():
     agg = method["aggregate"]  # over the seeds; method["per_seed"]["0"] has one seed's figures
-    print(f"{name:18s} N={agg['n_particles']:5d}  tracked {agg['tracked_fraction']:6.1%}  "
-          f"joint error {agg['mean_joint_error_deg']:5.2f} deg  {agg['fps']:6.1f} frames/s")
+    print(
+        f"{name:18s} N={agg['n_particles']:5d}  tracked {agg['tracked_fraction']:6.1%}  "
+        f"joint error {agg['mean_joint_error_deg']:5.2f} deg  {agg['fps']:6.1f} frames/s"
+    )
 
 # Per-frame figures of one method: a CSV with a header.
 header, *rows = (out / "manifold_is" / "frames.csv").read_text().splitlines()
@@ -32,5 +34,9 @@ print(header.split(",")[:8], len(rows), "frames")
 
 assert (out / "report.md").is_file() and (out / "config.yaml").is_file()
 assert set(summary["methods"]) == {
-    "random_search_20d", "random_search_kd", "condensation_20d", "condensation_kd", "manifold_is"
+    "random_search_20d",
+    "random_search_kd",
+    "condensation_20d",
+    "condensation_kd",
+    "manifold_is",
 }

@@ -6,6 +6,8 @@ hypothesis generator. Run it with ``python docs/examples/swap_proposal.py``; wit
 ``HANDSMC_DOCS_QUICK=1`` it tracks a few frames with few particles (the test suite does).
 """
 
+# ruff: noqa: E402 - each tutorial section imports what it shows, where it shows it
+
 import os
 
 import numpy as np
@@ -33,7 +35,8 @@ rng = np.random.default_rng(0)
 spec = cardboard_hand(hand_length=160)
 truth = load_fixture_trajectory("s6_harness_tied_t1").angles[:N_FRAMES]
 poses = np.tile([160.0, 120.0], (N_FRAMES, 1))  # [tx, ty] pixels, a still hand
-renderer = SyntheticRenderer(spec, (240, 320), rng=rng, background=clutter_background((240, 320), rng))
+background = clutter_background((240, 320), rng)
+renderer = SyntheticRenderer(spec, (240, 320), rng=rng, background=background)
 frames = renderer.render_sequence(truth, poses, rng).images
 observations = [ObservationPipeline().process(image) for image in frames]  # edges + silhouette
 
@@ -53,18 +56,25 @@ manifold = ManifoldProposal.from_model(
     motion, space, sigma=0.1, cov=4.0 * np.eye(space.articulation_dim), pose_cov=4.0 * np.eye(2)
 )
 methods = {
-    "condensation_kd": dict(proposal=smc.BootstrapProposal(), weighting="standard",
-                            n_particles=N_CONDENSATION, ess_threshold=1.0),
-    "manifold_is": dict(proposal=manifold, weighting="marginal",
-                        n_particles=N_MANIFOLD, ess_threshold=0.5),
+    "condensation_kd": dict(
+        proposal=smc.BootstrapProposal(),
+        weighting="standard",
+        n_particles=N_CONDENSATION,
+        ess_threshold=1.0,
+    ),
+    "manifold_is": dict(
+        proposal=manifold, weighting="marginal", n_particles=N_MANIFOLD, ess_threshold=0.5
+    ),
 }
 for name, options in methods.items():
     pf = smc.ParticleFilter(initial=initial, prior=prior, likelihood=likelihood, seed=0, **options)
     result = pf.run(observations)
     angles, _ = space.to_render(result.means)  # weighted means -> joint angles
     error = np.sqrt(np.mean((angles - truth) ** 2, axis=1))  # RMS over the 20 joints, deg
-    print(f"{name:16s} N={pf.n_particles:5d}  joint error {error.mean():5.2f} deg  "
-          f"mean ESS {result.ess.mean():7.1f}  log evidence {result.log_evidence:9.1f}")
+    print(
+        f"{name:16s} N={pf.n_particles:5d}  joint error {error.mean():5.2f} deg  "
+        f"mean ESS {result.ess.mean():7.1f}  log evidence {result.log_evidence:9.1f}"
+    )
 # --8<-- [end:library]
 
 assert np.all(np.isfinite(result.means)) and result.n_frames == N_FRAMES
@@ -77,8 +87,20 @@ from pathlib import Path
 from experiments.cli import main
 
 config = Path(__file__).with_name("swap_proposal.yaml")
-quick = ["--set", f"sequence.n_frames={N_FRAMES}", "--set", "methods.*.n_particles=20",
-         "--set", "output.animation=false"] if QUICK else []
+quick = (
+    [
+        "--set",
+        f"sequence.n_frames={N_FRAMES}",
+        "--set",
+        "methods.*.n_particles=20",
+        "--set",
+        "output.animation=false",
+        "--set",
+        "output.plots=false",
+    ]
+    if QUICK
+    else []
+)
 assert main(["run", str(config), "--out", "runs/swap_proposal", "--quiet", *quick]) == 0
 # --8<-- [end:config]
 assert Path("runs/swap_proposal/summary.json").is_file()

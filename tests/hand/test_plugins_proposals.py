@@ -151,6 +151,13 @@ def test_blocked_pairwise_equals_unblocked(monkeypatch):
     full = q.log_density(kids, PARENTS, None, None)
     monkeypatch.setattr(mod, "_BLOCK_ENTRIES", 17)
     np.testing.assert_array_equal(q.log_density(kids, PARENTS, None, None), full)
+    # the per-parent memo follows the parents' values, not the array object
+    moved = PARENTS.copy()
+    moved[0] += 0.3
+    np.testing.assert_array_equal(
+        q.log_density(kids, moved, None, None), _proposal().log_density(kids, moved, None, None)
+    )
+    np.testing.assert_array_equal(q.log_density(kids, PARENTS.copy(), None, None), full)
 
 
 def test_from_model_uses_graph_edges_and_joint_mapping():
