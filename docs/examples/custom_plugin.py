@@ -17,6 +17,11 @@ N_CHECK = 400 if QUICK else 2000  # particles of the Kalman check
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # make my_plugins importable, as PYTHONPATH=. would
 
+# Everything the script writes goes to tutorial-output/custom_plugin/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
+
 # --8<-- [start:check]
 from my_plugins import StudentTProposal
 

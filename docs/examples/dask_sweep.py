@@ -50,5 +50,8 @@ def same_on_local_pool(sweep: list[str]) -> None:
 
 
 if __name__ == "__main__":  # required: Dask and process pools start fresh interpreters
+    work = Path("tutorial-output") / "dask_sweep"  # everything written goes there
+    work.mkdir(parents=True, exist_ok=True)
+    os.chdir(work)
     same_on_local_pool(sweep_on_dask())
 # --8<-- [end:same]

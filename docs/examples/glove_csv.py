@@ -9,12 +9,18 @@ repeated when the glove is slower than the logger). With your own files, start a
 # ruff: noqa: E402 - each tutorial section imports what it shows, where it shows it
 
 import os
+from pathlib import Path
 
 import numpy as np
 
 QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
 SECONDS = 8 if QUICK else 60
 N_BASES = 8 if QUICK else 20
+
+# Everything the script writes goes to tutorial-output/glove_csv/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
 
 from hand.joints import JOINT_NAMES
 from hand.motion_model import NaturalMotionModel

@@ -17,6 +17,11 @@ QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
 N_FRAMES = 5 if QUICK else 90
 N_PARTICLES = 40 if QUICK else 500
 
+# Everything the script writes goes to tutorial-output/other_object/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
+
 # --8<-- [start:library]
 import smc
 from hand.kinematics import ArticulatedModel

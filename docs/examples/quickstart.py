@@ -13,6 +13,11 @@ from experiments.cli import main
 QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
 quick = ["--set", "sequence.n_frames=6", "--set", "methods.*.n_particles=20"] if QUICK else []
 
+# Everything the script writes goes to tutorial-output/quickstart/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
+
 # --8<-- [start:demo]
 # The same as the shell command `handsmc demo --out handsmc-demo`.
 status = main(["demo", "--out", "handsmc-demo", "--quiet", *quick])

@@ -9,6 +9,7 @@ hypothesis generator. Run it with ``python docs/examples/swap_proposal.py``; wit
 # ruff: noqa: E402 - each tutorial section imports what it shows, where it shows it
 
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +17,11 @@ QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
 N_FRAMES = 6 if QUICK else 90
 N_CONDENSATION = 60 if QUICK else 1000  # the paper used 3000 in the 7-D space
 N_MANIFOLD = 20 if QUICK else 100  # the paper's 100 hypotheses
+
+# Everything the script writes goes to tutorial-output/swap_proposal/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
 
 # --8<-- [start:library]
 import smc

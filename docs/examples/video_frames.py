@@ -14,6 +14,11 @@ from pathlib import Path
 QUICK = os.environ.get("HANDSMC_DOCS_QUICK") == "1"
 N_FRAMES = 5 if QUICK else 60
 
+# Everything the script writes goes to tutorial-output/video_frames/ under the current folder.
+WORK = Path("tutorial-output") / Path(__file__).stem
+WORK.mkdir(parents=True, exist_ok=True)
+os.chdir(WORK)
+
 from experiments.cli import main
 from experiments.loading import resolve_package_path
 

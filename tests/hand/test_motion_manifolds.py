@@ -33,7 +33,9 @@ def test_projection_equals_brute_force_minimiser(pts):
     s, d2 = manifolds.project_onto_segments(x[None], np.stack([bi, bj]), np.array([[0, 1]]))
     s_bf, d_bf = _brute(x, bi, bj)
     assert np.sqrt(d2[0, 0]) == pytest.approx(d_bf, abs=1e-3 + 1e-6 * d_bf)
-    assert np.sqrt(d2[0, 0]) <= d_bf + 1e-9  # the closed form is never worse
+    # the closed form is never worse, up to the rounding of its dot-product expansion
+    scale = 1.0 + x @ x + bi @ bi + bj @ bj
+    assert d2[0, 0] <= d_bf**2 + 1e-12 * scale
     # s is unique unless the distance is flat along the segment
     assert s[0, 0] == pytest.approx(s_bf, abs=2e-3 * (1 + 100 / np.linalg.norm(bj - bi)))
 
