@@ -11,6 +11,7 @@ strict: true
 exclude_docs: |
   _ext/
   make_hand_images.py
+  __pycache__/
 validation:
   nav:
     omitted_files: warn

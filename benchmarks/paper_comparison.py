@@ -68,9 +68,13 @@ def sequences(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
         paths = [str(p) for p in sorted(paths)]
     except FileNotFoundError:
         paths, note = shipped, "the shipped test-subject excerpts (no shared data found)"
-    if args.max_sequences:
-        paths = paths[: args.max_sequences]
-        note += f", first {len(paths)} used"
+    if args.max_sequences and args.max_sequences < len(paths):
+        # evenly spaced over the sorted names, so both test subjects and several objects appear
+        picks = np.linspace(0, len(paths) - 1, args.max_sequences).round().astype(int)
+        paths = [paths[i] for i in picks]
+        note += f", {len(paths)} evenly spaced over them used: " + ", ".join(
+            Path(p).stem for p in paths
+        )
     return paths, note
 
 

@@ -246,10 +246,11 @@ _COMMANDS = {
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``handsmc`` console script; returns the exit status.
 
-    Errors in the user's input (a bad config, a missing file, a malformed trajectory) are
-    printed as one readable message with exit status 2, without a traceback.
+    Errors in the user's input (a bad config, a missing file, a malformed trajectory or
+    glove file) are printed as one readable message with exit status 2, without a traceback.
     """
     from experiments.errors import ExperimentError
+    from hand.trajectory import GloveDataError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -258,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return _COMMANDS[args.command](args)
-    except (ExperimentError, FileNotFoundError) as err:
+    except (ExperimentError, GloveDataError, FileNotFoundError) as err:
         print(f"handsmc {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

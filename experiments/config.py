@@ -43,10 +43,10 @@ __all__ = [
     "PATH_FIELDS",
 ]
 
-# Files shipped inside the installed packages: "package://hand/data/trajectories/x.csv".
+#: Files shipped inside the installed packages: "package://hand/data/trajectories/x.csv".
 PACKAGE_SCHEME = "package://"
 
-# Dotted paths of the fields holding file paths (resolved against the experiment file).
+#: Dotted paths of the fields holding file paths (resolved against the experiment file).
 PATH_FIELDS: tuple[str, ...] = (
     "object.path",
     "motion_model.path",

@@ -152,12 +152,26 @@ def format_csv(columns: Mapping[str, Sequence[Any] | np.ndarray]) -> str:
 
 
 def parse_csv(text: str) -> dict[str, np.ndarray]:
-    """Inverse of :func:`format_csv` for numeric columns (empty cells -> NaN)."""
+    """Inverse of :func:`format_csv` for numeric columns (empty cells -> NaN).
+
+    Raises
+    ------
+    ValueError
+        Naming the line and column of a short row or a cell that is not a number.
+    """
     rows = list(csv.reader(io.StringIO(text)))
     if not rows:
         return {}
     header, body = rows[0], rows[1:]
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        out[name] = np.array([float(r[j]) if r[j] != "" else np.nan for r in body], dtype=float)
-    return out
+    values = np.empty((len(body), len(header)))
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise ValueError(f"CSV line {i + 2}: {len(r)} fields, the header has {len(header)}")
+        for j, cell in enumerate(r):
+            try:
+                values[i, j] = float(cell) if cell != "" else np.nan
+            except ValueError:
+                raise ValueError(
+                    f"CSV line {i + 2}, column {header[j]!r}: {cell!r} is not a number"
+                ) from None
+    return {name: values[:, j].copy() for j, name in enumerate(header)}

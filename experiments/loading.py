@@ -229,8 +229,8 @@ def _problems(
             if not isinstance(got, dict | list) or len(repr(got)) < 60:
                 msg = f"{msg} (got {got!r})"
         path = _loc_text(loc)
-        n = min(len(loc), 1 << 30)
-        if any(tuple(loc[: len(o)]) == o or tuple(o[:n]) == tuple(loc) for o in overridden):
+        # an override set this field, or a container holding it, or a value inside it
+        if any(tuple(loc[: len(o)]) == o or tuple(o[: len(loc)]) == tuple(loc) for o in overridden):
             msg += " [from --set]"
         rows.append((path, msg, _line_of(root, loc)))
     return rows

@@ -52,6 +52,7 @@ __all__ = [
     "SUMMARY_KEYS",
 ]
 
+#: The keys of a run summary (:func:`summarise_run`) that reports tabulate.
 SUMMARY_KEYS: tuple[str, ...] = (
     "tracked_fraction",
     "lost_at_frame",
@@ -121,6 +122,11 @@ def fingertips(model: Any, joint_angles: np.ndarray, pose: np.ndarray) -> np.nda
         ``(T, J)`` degrees.
     pose
         ``(T, 2)`` or ``(T, 4)`` global pose as ``model.project`` takes it.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T, F, 2)`` image coordinates, in ``model.end_effectors`` order.
     """
     proj = model.project(np.asarray(joint_angles, dtype=float), np.asarray(pose, dtype=float))
     tips = getattr(proj, "end_effector_tips", None)
@@ -132,7 +138,25 @@ def fingertips(model: Any, joint_angles: np.ndarray, pose: np.ndarray) -> np.nda
 
 
 def loss_threshold_px(hand_length_px: float, fraction: float = 0.1) -> float:
-    """The fingertip error beyond which a frame counts as off-track: ``fraction * HL``."""
+    """The fingertip error beyond which a frame counts as off-track: ``fraction * HL``.
+
+    Parameters
+    ----------
+    hand_length_px
+        Hand length HL in pixels (> 0).
+    fraction
+        Fraction of HL (> 0; default 10 %).
+
+    Returns
+    -------
+    float
+        The threshold in pixels.
+
+    Raises
+    ------
+    ValueError
+        If either argument is not positive.
+    """
     if not hand_length_px > 0 or not fraction > 0:
         raise ValueError(
             f"hand_length_px and fraction must be positive, got {hand_length_px}, {fraction}"
@@ -172,7 +196,20 @@ def lost_at_frame(tip_error: np.ndarray, threshold: float, run: int = 10) -> int
 
 
 def tracked_fraction(lost_at: int | None, n_frames: int) -> float:
-    """Frames before the loss over all frames (1.0 when never lost)."""
+    """Frames before the loss over all frames (1.0 when never lost).
+
+    Parameters
+    ----------
+    lost_at
+        The frame where track was lost (:func:`lost_at_frame`), or ``None``.
+    n_frames
+        Number of frames (>= 1).
+
+    Returns
+    -------
+    float
+        ``lost_at / n_frames``, in ``[0, 1]``.
+    """
     if n_frames < 1:
         raise ValueError(f"n_frames must be >= 1, got {n_frames}")
     return 1.0 if lost_at is None else float(lost_at) / float(n_frames)
@@ -198,6 +235,23 @@ def summarise_run(
 
     ``mean_*`` are means over all frames (NaN frames skipped; ``None`` if there is no truth);
     ``fps`` is frames per second of filtering (observation processing excluded).
+
+    Parameters
+    ----------
+    joint_error, tip_error
+        ``(T,)`` per-frame errors (:func:`joint_angle_error_deg`, :func:`fingertip_error_px`).
+    seconds
+        Wall-clock seconds of filtering.
+    n_particles
+        Number of particles of the run.
+    hand_length_px, fraction, run
+        The loss rule: ``run`` consecutive frames with a tip error above ``fraction`` of
+        the hand length in pixels.
+
+    Returns
+    -------
+    dict
+        The :data:`SUMMARY_KEYS` and ``n_frames``.
     """
     tip = np.asarray(tip_error, dtype=float)
     n = int(tip.shape[0])
@@ -213,16 +267,30 @@ def summarise_run(
     }
 
 
-def aggregate_runs(per_seed: Mapping[Any, Mapping[str, Any]] | Sequence[Mapping[str, Any]]):
+def aggregate_runs(
+    per_seed: Mapping[Any, Mapping[str, Any]] | Sequence[Mapping[str, Any]],
+) -> dict[str, Any]:
     """Aggregate per-seed summaries of one method.
 
     Means (and standard deviations, ``*_std``) over seeds of ``tracked_fraction``, the mean
     errors and ``fps``; ``lost_at_frame`` is the mean over the seeds that lost track (``None``
     when none did) and ``n_lost`` counts them.
 
+    Parameters
+    ----------
+    per_seed
+        :func:`summarise_run` dicts, as a mapping ``seed -> summary`` or a sequence.
+
     Returns
     -------
     dict
+        ``n_seeds``, the means and ``*_std`` above, ``lost_at_frame``, ``n_lost``,
+        ``n_particles`` and ``n_frames``.
+
+    Raises
+    ------
+    ValueError
+        If there is no run.
     """
     rows = list(per_seed.values()) if isinstance(per_seed, Mapping) else list(per_seed)
     if not rows:

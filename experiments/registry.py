@@ -51,9 +51,10 @@ __all__ = [
     "register_plugin",
 ]
 
+#: The plug-in roles, one per argument of :class:`smc.ParticleFilter`.
 ROLES: tuple[str, ...] = ("initial", "prior", "proposal", "likelihood", "resampler")
 
-# Constructor arguments the runner supplies itself (never read from the experiment file).
+#: Constructor arguments the runner supplies itself (never read from the experiment file).
 CONTEXT_NAMES: tuple[str, ...] = (
     "state_space",
     "model",  # the articulated model (the name hand's likelihoods use)
@@ -65,6 +66,7 @@ CONTEXT_NAMES: tuple[str, ...] = (
     "dim",
 )
 
+#: The entry-point group third-party packages publish plug-ins under.
 ENTRY_POINT_GROUP = "handsmc.plugins"
 
 

@@ -44,6 +44,7 @@ __all__ = [
     "IMAGE_SUFFIXES",
 ]
 
+#: File suffixes read as frames from a ``frames`` folder.
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif")
 
 

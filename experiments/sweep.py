@@ -55,6 +55,7 @@ __all__ = [
     "EXECUTORS",
 ]
 
+#: The executors :func:`run_specs` accepts.
 EXECUTORS: tuple[str, ...] = ("local", "dask")
 
 _SHORTHAND = {"n_particles": "methods.*.n_particles"}
@@ -372,7 +373,7 @@ def run_specs(
     if executor == "dask":
         it = _iter_dask(specs, workers, address, dask_processes)
     else:
-        it = _iter_local(specs, workers, progress and workers <= 1)
+        it = _iter_local(specs, workers, progress)
     bar = None
     if progress and executor == "dask" and specs:
         from tqdm.auto import tqdm

@@ -31,10 +31,11 @@ __all__ = [
     "make_bases",
 ]
 
+#: How basis configurations are found: k-means in X, or the finger-state rule.
 BasisMethod = Literal["kmeans", "finger_state"]
 
-# Joints whose flexion says whether a finger is extended or flexed. The thumb's rotation
-# across the palm is part of "thumb flexed" (it dominates the thumb's grasping motion).
+#: Joints whose flexion says whether a finger is extended or flexed. The thumb's rotation
+#: across the palm is part of "thumb flexed" (it dominates the thumb's grasping motion).
 FINGER_FLEXION_JOINTS: dict[str, tuple[str, ...]] = {
     "thumb": ("thumb_cmc_rot", "thumb_mcp", "thumb_ip"),
     **{f: (f"{f}_mcp", f"{f}_pip", f"{f}_dip") for f in FINGERS[1:]},

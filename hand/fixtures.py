@@ -31,15 +31,18 @@ __all__ = [
     "write_fixture_trajectories",
 ]
 
+#: Frame rate of the shipped trajectory excerpts.
 FIXTURE_RATE_HZ = 30.0
+#: Number of frames of each shipped excerpt.
 FIXTURE_FRAMES = 300
-# (subject, object, repetition) of the shipped excerpts (test subjects only).
+#: (subject, object, repetition) of the shipped excerpts (test subjects only).
 FIXTURE_TRIALS: tuple[tuple[int, str, int], ...] = (
     (6, "scissors", 1),
     (6, "harness_tied", 1),
     (7, "zip_tie", 1),
     (7, "screwdriver", 2),
 )
+#: Name of the excerpt the demo tracks.
 DEMO_FIXTURE = "s6_harness_tied_t1"
 _SUBDIR = "trajectories"
 

@@ -60,6 +60,7 @@ __all__ = [
     "export_test_trajectories",
 ]
 
+#: Names of the 23 CyberGlove columns of the West & Hogan files, in file order.
 GLOVE_COLUMNS: tuple[str, ...] = (
     "T_Rot", "T_MCP", "T_IP", "T_ABD",
     "I_MCP", "I_PIP", "I_DIP", "I_ABD",
@@ -69,7 +70,7 @@ GLOVE_COLUMNS: tuple[str, ...] = (
     "Palm_arch", "Wrist_pitch", "Wrist_yaw",
 )  # fmt: skip
 
-# Project joint -> (glove column, sign applied to the glove value).
+#: Project joint -> (glove column, sign applied to the glove value).
 GLOVE_TO_JOINT: dict[str, tuple[str, float]] = {
     "thumb_cmc_rot": ("T_Rot", -1.0),
     "thumb_cmc_abd": ("T_ABD", 1.0),
@@ -82,14 +83,19 @@ GLOVE_TO_JOINT: dict[str, tuple[str, float]] = {
     },
 }
 
+#: Objects of the reach-to-grasp recordings, in the files' column order.
 R2G_OBJECTS: tuple[str, ...] = (
     "scissors", "zip_tie", "screwdriver", "harness_tied", "harness_untied",
 )  # fmt: skip
 
+#: Subjects of the standard training split.
 TRAIN_SUBJECTS: tuple[int, ...] = (1, 2, 3, 4, 5)
+#: Subjects of the standard test split.
 TEST_SUBJECTS: tuple[int, ...] = (6, 7)
 
+#: File name of the raw (unresampled) reach-to-grasp joint angles.
 RAW_R2G_ANGLES = "X_R2G_SUBJECTbyOBJECT_raw.mat"
+#: File name of the timestamps of the raw reach-to-grasp recordings.
 RAW_R2G_TIMES = "t_R2G_SUBJECTbyOBJECT_raw.mat"
 _SUBDIR = "west_hogan_cyberglove"
 

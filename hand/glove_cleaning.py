@@ -32,6 +32,7 @@ __all__ = [
     "clean_trajectory",
 ]
 
+#: What cleaning does with values outside the joint limits: clip them, drop the rows, or keep them.
 LimitPolicy = Literal["clip", "drop", "keep"]
 
 

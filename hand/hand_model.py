@@ -34,6 +34,7 @@ __all__ = [
     "DEFAULT_HAND_LENGTH",
 ]
 
+#: Default hand length HL in pixels (fits a 320x240 frame with margin).
 DEFAULT_HAND_LENGTH = 160.0  # pixels; fits a 320x240 frame with margin
 BREADTH_RATIO = 0.455  # HB / HL for an average adult (Buchholz et al. 1992: 86 / 189 mm)
 

@@ -19,8 +19,10 @@ __all__ = [
     "clip_to_limits",
 ]
 
+#: The five fingers, thumb first (the order of the joint blocks).
 FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
 
+#: The 20 joint names, in the column order used everywhere (degrees, flexion positive).
 JOINT_NAMES: tuple[str, ...] = (
     "thumb_cmc_rot", "thumb_cmc_abd", "thumb_mcp", "thumb_ip",
     "index_mcp", "index_abd", "index_pip", "index_dip",
@@ -29,11 +31,12 @@ JOINT_NAMES: tuple[str, ...] = (
     "little_mcp", "little_abd", "little_pip", "little_dip",
 )  # fmt: skip
 
+#: Number of joints (20).
 N_JOINTS: int = len(JOINT_NAMES)
 
-# Static limits (degrees): anatomical ranges widened to hold nearly all of the real CyberGlove
-# recordings (uncalibrated gloves read MCP flexion past 90 deg); the few values beyond them
-# (e.g. ring MCP above 120 deg) are clipped and counted on loading.
+#: Static limits (degrees): anatomical ranges widened to hold nearly all of the real CyberGlove
+#: recordings (uncalibrated gloves read MCP flexion past 90 deg); the few values beyond them
+#: (e.g. ring MCP above 120 deg) are clipped and counted on loading.
 JOINT_LIMITS: dict[str, tuple[float, float]] = {
     "thumb_cmc_rot": (-20.0, 140.0),
     "thumb_cmc_abd": (-30.0, 30.0),
@@ -51,6 +54,7 @@ JOINT_LIMITS: dict[str, tuple[float, float]] = {
     },
 }
 
+#: The flexion joints (every joint but the abductions and the thumb CMC rotation).
 FLEXION_JOINTS: tuple[str, ...] = tuple(
     n for n in JOINT_NAMES if not n.endswith("_abd") and n != "thumb_cmc_rot"
 )

@@ -21,16 +21,39 @@ is quantised to ``n_orient`` orientations (mod 180 degrees; the window is symmet
 orientation ``theta_o`` the search line is the digital line through the pixel, one pixel per
 step along the dominant axis (:func:`line_taps`); a pixel at offset ``(dx, dy)`` lies at
 ``z = dx cos(theta_o) + dy sin(theta_o)`` along the normal and is searched when ``|z| <=
-window``. With ``C = 1 / (sqrt(2 pi) sigma_e q lambda)``::
+window``.
 
-    log p_k = log(1 + C * sum_{edge pixels m on the line} exp(-z_m^2 / (2 sigma_e^2)))
+With clutter a Poisson process of ``lambda`` edge pixels per step along the normal and the
+boundary's own edge detected with probability ``P_d`` at ``z ~ N(0, sigma_e^2)``, the
+likelihood *ratio* of the edges on the line against clutter alone is ``(1 - P_d) + (P_d /
+lambda) sum_m N(z_m; 0, sigma_e^2)``. With ``C = P_d / ((1 - P_d) sqrt(2 pi) sigma_e
+lambda)`` (``form="ratio"``, the default)::
 
-Covered points, points outside the image and points of laterals shorter than
-``min_length`` pixels contribute ``log 1 = 0``. For every observation the array of
-Gaussian-weighted edge counts of every pixel and orientation is computed once (each edge
-pixel scattered along every orientation's taps) and memoised in ``observation.cache``, so a
-sample point costs one gather and one ``log1p``; a call with few points (fewer tap reads
-than building that array) sums along their lines directly instead.
+    log p_k = log(1 - P_d) + log(1 + C * sum_m exp(-z_m^2 / (2 sigma_e^2)))
+
+the sum running over the edge pixels ``m`` on the point's search line.
+
+The paper (after Isard & Blake, whose ``q = 1 - P_d`` is the probability of *not*
+detecting the edge) writes ``p_k = 1 + sum_m exp(.) / (sqrt(2 pi) sigma_e q lambda)``:
+the same ratio divided by the per-point constant ``q`` (and ``1 - q ~ 1``). Dropping that
+constant is harmless only when every hypothesis counts the same number of points; with
+occlusion the count varies, and the paper's form then adds ``-log q > 0`` for every
+visible point, so in clutter a hypothesis that shows more lateral length wins whether or
+not its edges are there. The ratio form gives a visible point without an edge
+``log(1 - P_d) < 0`` and its expectation under clutter alone is ``<= 0`` (Jensen), so
+hypotheses with different numbers of visible points are compared fairly. ``form="paper"``
+keeps ``log p_k = log(1 + sum_m exp(.) / (sqrt(2 pi) sigma_e (1 - P_d) lambda))``.
+
+``clutter="auto"`` estimates ``lambda`` from each observation as its fraction of edge
+pixels (the expected number of edge pixels per tap of a search line), floored at
+``1e-4``; a number fixes it. Covered points, points outside the image and points of
+laterals shorter than ``min_length`` pixels contribute ``log 1 = 0`` (no information).
+
+For every observation the array of Gaussian-weighted edge counts of every pixel and
+orientation is computed once (each edge pixel scattered along every orientation's taps) and
+memoised in ``observation.cache``, so a sample point costs one gather and one ``log1p``; a
+call with few points (fewer tap reads than building that array) sums along their lines
+directly instead.
 
 Silhouette term (:class:`SilhouetteLikelihood`)
 -----------------------------------------------
@@ -44,6 +67,13 @@ grid's resolution, a few per cent of ``A_M`` with the default grid.
 observed silhouette's pixel count; ``mode="overlap"`` uses the symmetric difference
 ``D = A_M + A_I - 2 A_{M and I}`` (the silhouette at each counted point read from the
 silhouette smoothed by ``blur`` pixels): ``log p = -D^2 / (2 sigma_a^2)``.
+``mode="pixels"`` (the default) scores the same ``D`` linearly, ``log p = -c D`` with ``c =
+pixel_cost``: the model of every pixel's foreground label being wrong independently with
+probability ``eps`` gives ``log p = const - D log((1 - eps) / eps)``; neighbouring labels are
+strongly correlated, so ``c = log((1 - eps) / eps) / A_c`` counts blocks of ``A_c`` pixels
+as independent (the default ``c = 0.05``: e.g. ``eps = 0.1`` and ``A_c = 44`` px, a block
+about a finger wide). Unlike the area terms it says *where* the model should be: a finger
+moved off the silhouette costs ``2 c`` per pixel it uncovers, whatever the total area.
 
 :class:`CombinedLikelihood` sums weighted terms in log space and projects only once.
 """
@@ -462,9 +492,13 @@ class EdgeLikelihood(_ProjectedLikelihood):
     sigma_e
         Edge localisation noise (pixels).
     detection
-        ``q``: probability that the true edge is detected.
+        ``P_d``: probability that the boundary's own edge is detected, in (0, 1).
     clutter
-        ``lambda``: clutter edge density (per pixel along the normal).
+        ``lambda``: clutter edge density (edge pixels per step along the normal), or
+        ``"auto"``: each observation's fraction of edge pixels.
+    form
+        ``"ratio"``: the likelihood ratio against clutter alone (with the per-point
+        ``log(1 - P_d)``); ``"paper"``: the paper's form without it (see the module notes).
     n_orient
         Number of normal orientations in [0, 180) degrees.
     min_length
@@ -483,8 +517,9 @@ class EdgeLikelihood(_ProjectedLikelihood):
         n_samples: int = 8,
         window: float = 6.0,
         sigma_e: float = 2.0,
-        detection: float = 0.8,
-        clutter: float = 0.1,
+        detection: float = 0.9,
+        clutter: float | str = "auto",
+        form: str = "ratio",
         n_orient: int = 16,
         min_length: float = 1.0,
         links: Sequence[str] | None = None,
@@ -495,18 +530,26 @@ class EdgeLikelihood(_ProjectedLikelihood):
             raise ValueError(f"n_samples must be >= 1, got {n_samples}")
         if int(n_orient) < 1:
             raise ValueError(f"n_orient must be >= 1, got {n_orient}")
-        for name, v in (("window", window), ("sigma_e", sigma_e), ("clutter", clutter)):
+        if isinstance(clutter, str):
+            if clutter != "auto":
+                raise ValueError(f"clutter must be a positive number or 'auto', got {clutter!r}")
+        elif not (math.isfinite(clutter) and clutter > 0):
+            raise ValueError(f"clutter must be a positive number or 'auto', got {clutter}")
+        for name, v in (("window", window), ("sigma_e", sigma_e)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v}")
-        if not 0 < detection <= 1:
-            raise ValueError(f"detection must be in (0, 1], got {detection}")
+        if not 0 < detection < 1:
+            raise ValueError(f"detection must be in (0, 1), got {detection}")
+        if form not in ("ratio", "paper"):
+            raise ValueError(f"form must be 'ratio' or 'paper', got {form!r}")
         if not min_length >= 0:
             raise ValueError(f"min_length must be >= 0, got {min_length}")
         self.n_samples = int(n_samples)
         self.window = float(window)
         self.sigma_e = float(sigma_e)
         self.detection = float(detection)
-        self.clutter = float(clutter)
+        self.clutter = clutter if isinstance(clutter, str) else float(clutter)
+        self.form = form
         self.n_orient = int(n_orient)
         self.min_length = float(min_length)
         names = tuple(model.link_names)
@@ -517,7 +560,14 @@ class EdgeLikelihood(_ProjectedLikelihood):
             if unknown:
                 raise KeyError(f"unknown links {unknown}; the model's links: {names}")
             self.links = np.array(sorted(names.index(n) for n in links), dtype=np.int64)
-        self.gain = 1.0 / (math.sqrt(2.0 * math.pi) * self.sigma_e * self.detection * self.clutter)
+        # log p_k = offset + log1p(gain(lambda) * response)
+        q = 1.0 - self.detection  # probability that the boundary's edge is missed
+        if form == "ratio":
+            self._gain_times_lambda = self.detection / (q * math.sqrt(2.0 * math.pi) * self.sigma_e)
+            self.offset = math.log(q)
+        else:
+            self._gain_times_lambda = 1.0 / (q * math.sqrt(2.0 * math.pi) * self.sigma_e)
+            self.offset = 0.0
         self._fractions = (np.arange(self.n_samples) + 0.5) / self.n_samples
         # corner weights of the 2K sample points: (1 - f) start + f end on each lateral
         wts = np.zeros((2, self.n_samples, 4))
@@ -535,6 +585,23 @@ class EdgeLikelihood(_ProjectedLikelihood):
         self._tap_total = sum(dx.size for dx, _, _ in self._taps)
         self._tap_max = max(dx.size for dx, _, _ in self._taps)
         self._tap_table: tuple | None = None
+
+    def clutter_density(self, observation: Any) -> float:
+        """``lambda``: the fixed clutter density, or (``"auto"``) the observation's fraction
+        of edge pixels, floored at ``1e-4`` (memoised in ``observation.cache``)."""
+        if not isinstance(self.clutter, str):
+            return self.clutter
+        cache = _obs_cache(observation)
+        key = "EdgeLikelihood.edge_density"
+        if key not in cache:
+            edges = _image_field(observation, "edges")
+            cache[key] = max(float(np.count_nonzero(edges)) / edges.size, 1e-4)
+        return cache[key]
+
+    def gain(self, observation: Any) -> float:
+        """``C`` of the module docstring for ``observation``: ``log p_k = offset +
+        log(1 + C * response)`` at a visible point."""
+        return self._gain_times_lambda / self.clutter_density(observation)
 
     @property
     def _cache_key(self) -> tuple:
@@ -705,9 +772,12 @@ class EdgeLikelihood(_ProjectedLikelihood):
         shape = _image_field(observation, "edges").shape
         valid, o, py, px = self.counted(batch, shape)
         vals = self.response_at(observation, o, py, px, valid)  # 0 where not valid
-        vals *= self.gain
+        vals *= self.gain(observation)
         np.log1p(vals, out=vals)  # log 1 = 0 where not valid
-        return vals.sum(axis=(1, 2, 3))
+        total = vals.sum(axis=(1, 2, 3))
+        if self.offset:
+            total += self.offset * np.count_nonzero(valid, axis=(1, 2, 3))
+        return total
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
@@ -720,6 +790,9 @@ class EdgeLikelihood(_ProjectedLikelihood):
         edges = _image_field(observation, "edges").astype(bool)
         h, w = edges.shape
         step = math.pi / self.n_orient
+        n_edges = int(edges.sum())
+        lam = self.clutter if not isinstance(self.clutter, str) else max(n_edges / (h * w), 1e-4)
+        gain = self._gain_times_lambda / lam
         out = np.zeros(proj.quads.shape[0])
         for n in range(proj.quads.shape[0]):
             quads, depth = proj.quads[n], proj.depth[n]
@@ -749,14 +822,15 @@ class EdgeLikelihood(_ProjectedLikelihood):
                             qx, qy = px + ox, py + oy
                             if 0 <= qx < w and 0 <= qy < h and edges[qy, qx]:
                                 s += g
-                        total += math.log1p(self.gain * s)
+                        total += self.offset + math.log1p(gain * s)
             out[n] = total
         return out
 
 
 # ---------------------------------------------------------------------------------- silhouette
 class SilhouetteLikelihood(_ProjectedLikelihood):
-    """The paper's area term (``mode="area"``) or a symmetric-difference term (``"overlap"``).
+    """Silhouette term: symmetric difference per pixel (``mode="pixels"``), the paper's area
+    term (``"area"``) or a Gaussian in the symmetric difference (``"overlap"``).
 
     Implements :class:`smc.Likelihood`. See the module docstring for the exact definition.
 
@@ -767,14 +841,17 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
     state_space
         How states map to (joint angles, pose).
     sigma_a
-        Standard deviation (pixels^2) of the area (or symmetric-difference) discrepancy.
+        Standard deviation (pixels^2) of the area (or symmetric-difference) discrepancy
+        (modes ``"area"`` and ``"overlap"``).
     mode
-        ``"area"`` or ``"overlap"``.
+        ``"pixels"``, ``"area"`` or ``"overlap"`` (see the module notes).
+    pixel_cost
+        ``c``: log likelihood lost per pixel of symmetric difference (``"pixels"`` only).
     grid
         ``(n_u, n_v)`` quadrature points per patch along and across the link.
     blur
         Gaussian smoothing (pixels) of the silhouette read at the quadrature points
-        (``"overlap"`` only; 0 reads it raw).
+        (``"overlap"`` and ``"pixels"``; 0 reads it raw).
     clip_joints
         Clip joint angles to the model's limits before projecting.
     """
@@ -785,16 +862,20 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         state_space: StateSpace,
         *,
         sigma_a: float = 500.0,
-        mode: str = "area",
+        mode: str = "pixels",
+        pixel_cost: float = 0.05,
         grid: tuple[int, int] = (5, 3),
         blur: float = 1.5,
         clip_joints: bool = False,
     ) -> None:
         super().__init__(model, state_space, clip_joints)
-        if mode not in ("area", "overlap"):
-            raise ValueError(f"mode must be 'area' or 'overlap', got {mode!r}")
+        if mode not in ("pixels", "area", "overlap"):
+            raise ValueError(f"mode must be 'pixels', 'area' or 'overlap', got {mode!r}")
         if not (math.isfinite(sigma_a) and sigma_a > 0):
             raise ValueError(f"sigma_a must be positive, got {sigma_a}")
+        if not (math.isfinite(pixel_cost) and pixel_cost > 0):
+            raise ValueError(f"pixel_cost must be positive, got {pixel_cost}")
+        self.pixel_cost = float(pixel_cost)
         nu, nv = (int(g) for g in grid)
         if nu < 1 or nv < 1:
             raise ValueError(f"grid must be two positive integers, got {grid}")
@@ -861,11 +942,11 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
 
     def _silhouette(self, observation: Any) -> tuple[np.ndarray, float]:
         cache = _obs_cache(observation)
-        key = ("SilhouetteLikelihood.silhouette", self.blur if self.mode == "overlap" else None)
+        key = ("SilhouetteLikelihood.silhouette", self.blur if self.mode != "area" else None)
         if key not in cache:
             sil = _image_field(observation, "silhouette").astype(bool)
             img = sil.astype(float)
-            if self.mode == "overlap" and self.blur > 0:
+            if self.mode != "area" and self.blur > 0:
                 img = gaussian_filter(img, self.blur, mode="constant")
             cache[key] = (img, float(sil.sum()))
         return cache[key]
@@ -890,6 +971,8 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
             d = a_img - area
         else:
             d = area + a_img - 2.0 * inter
+            if self.mode == "pixels":
+                return -self.pixel_cost * d
         return -(d * d) / (2.0 * self.sigma_a**2)
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:

@@ -49,14 +49,19 @@ __all__ = [
     "rebuild_default",
 ]
 
+#: The ``format`` tag of a saved natural-motion model file.
 FORMAT = "handsmc.natural_motion_model"
+#: Version of the saved-model file format.
 FORMAT_VERSION = 1
+#: Significant digits the learned parameters are rounded to (so a rebuild reproduces them).
 SIGNIFICANT_DIGITS = 10
+#: File name of the shipped model inside ``hand/data``.
 DEFAULT_MODEL_FILE = "natural_motion_model.json"
 
+#: The manifold graph: edges learned from real transitions, or complete.
 GraphKind = Literal["learned", "complete"]
 
-# Settings of the shipped model (rebuild_default reproduces it from these).
+#: Settings of the shipped model (rebuild_default reproduces it from these).
 DEFAULT_SETTINGS: dict[str, Any] = {
     "subjects": [1, 2, 3, 4, 5],
     "data": "West & Hogan CyberGlove, raw reach-to-grasp (X/t_R2G_SUBJECTbyOBJECT_raw.mat)",

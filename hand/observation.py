@@ -39,6 +39,7 @@ from skimage import color, feature, filters, morphology
 
 __all__ = ["Observation", "ObservationPipeline", "SEGMENTATIONS"]
 
+#: The foreground segmentation methods of :class:`ObservationPipeline`.
 SEGMENTATIONS = ("skin", "hsv", "background", "otsu", "none")
 
 

@@ -32,7 +32,9 @@ __all__ = [
     "save_gif",
 ]
 
+#: RGB of a patch whose front faces the camera (green, as in the paper).
 FRONT_COLOUR: tuple[int, int, int] = (0, 210, 0)
+#: RGB of a patch whose back faces the camera (red, as in the paper).
 BACK_COLOUR: tuple[int, int, int] = (230, 20, 20)
 
 

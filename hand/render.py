@@ -37,6 +37,7 @@ __all__ = [
     "label_dtype",
 ]
 
+#: Default image size ``(H, W)``: 320x240 frames.
 DEFAULT_IMAGE_SHAPE: tuple[int, int] = (240, 320)  # (H, W): 320x240 frames
 _CHUNK_PIXELS = 24_000_000  # poses per internal block: keeps temporaries to some 100 MB
 

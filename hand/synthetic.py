@@ -43,6 +43,7 @@ __all__ = [
     "shade_labels",
 ]
 
+#: Base skin colour of synthetic hands.
 SKIN_RGB: tuple[int, int, int] = (222, 170, 138)
 
 

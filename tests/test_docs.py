@@ -187,7 +187,6 @@ def test_api_model_sees_every_public_module():
 def built_site(tmp_path_factory):
     """The site built strictly into a temporary folder."""
     pytest.importorskip("mkdocs", reason="the docs extra is not installed")
-    pytest.importorskip("mkdocstrings", reason="the docs extra is not installed")
     site = tmp_path_factory.mktemp("site")
     proc = subprocess.run(
         [sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(site)],
