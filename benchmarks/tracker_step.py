@@ -1,9 +1,10 @@
 """One full tracker step (propose, render/measure, weight, resample) on a 320x240 frame.
 
 The tracker is the paper's: configuration-space states (the shipped natural-motion model),
-the manifold proposal, the Gaussian AX prior and the combined edge + area likelihood, run by
-``smc.ParticleFilter`` (standard weighting, resampling every frame). Each step starts from an
-empty ``observation.cache``, so the per-frame precomputation (the edge tables) is timed too.
+the manifold proposal, the Gaussian AX prior and the combined edge + silhouette likelihood
+(both terms at their defaults), run by ``smc.ParticleFilter`` (standard weighting, resampling
+every frame). Each step starts from an empty ``observation.cache``, so the per-frame
+precomputation (the edge tables) is timed too.
 
 Next to it, in the same run: the same step with the likelihood replaced by its
 straightforward per-hypothesis Python implementation
@@ -72,8 +73,8 @@ def build(seed: int = 0) -> dict:
         defensive_fraction=0.05,
     )  # fmt: skip
     edge = EdgeLikelihood(model, space)
-    area = SilhouetteLikelihood(model, space)
-    likelihood = CombinedLikelihood([(edge, 1.0), (area, 1.0)])
+    silhouette = SilhouetteLikelihood(model, space)
+    likelihood = CombinedLikelihood([(edge, 1.0), (silhouette, 1.0)])
     truth = space.from_render(theta[None], POSE[None])[0]
     spread = np.concatenate([[4.0, 4.0], np.full(k, 6.0)])
     return dict(

@@ -79,6 +79,12 @@ def learn_model(
     return model
 
 
+def _trajectory_path(trajectory: str | Path) -> str:
+    """``package://`` paths pass through (the loader expands them); others become absolute."""
+    text = str(trajectory)
+    return text if text.startswith("package://") else str(Path(text).resolve())
+
+
 def render_trajectory(
     trajectory: str | Path,
     out: str | Path,
@@ -88,8 +94,9 @@ def render_trajectory(
     """Render a trajectory CSV to frames, exactly as an experiment would see them.
 
     Writes ``frames.gif`` (the synthetic frames), ``overlay.gif`` (the true model drawn over
-    them, front faces green, back faces red), ``truth.csv`` (joint angles and the drifting
-    translation per frame) and, with ``png``, every frame as ``frame_XXXX.png``.
+    them, front faces green, back faces red), ``truth.csv`` (the true joint angles per frame:
+    a plain trajectory, usable as ``sequence.truth_path``), ``pose.csv`` (frame and the
+    drifting translation ``tx, ty``) and, with ``png``, every frame as ``frame_XXXX.png``.
 
     Parameters
     ----------
@@ -117,7 +124,7 @@ def render_trajectory(
 
     base = {
         "name": "render",
-        "sequence": {"source": "trajectory", "path": str(Path(trajectory).resolve())},
+        "sequence": {"source": "trajectory", "path": _trajectory_path(trajectory)},
         "methods": [
             {"name": "none", "state_space": "joint", "prior": "gaussian_ax",
              "likelihood": "edge", "n_particles": 1}
@@ -134,11 +141,13 @@ def render_trajectory(
     written = [write_gif(out / "frames.gif", list(seq.images))]
     over = overlay_frames(model, seq.images, seq.truth_angles, seq.truth_pose)
     written.append(write_gif(out / "overlay.gif", over))
-    cols: dict[str, Any] = {"frame": np.arange(seq.n_frames)}
-    cols["tx"], cols["ty"] = seq.truth_pose[:, 0], seq.truth_pose[:, 1]
-    for i, n in enumerate(model.joint_names):
-        cols[n] = seq.truth_angles[:, i]
+    # truth.csv is a plain trajectory (usable as sequence.truth_path of a frames run);
+    # the drifting global pose goes to its own file so neither loses data
+    cols: dict[str, Any] = {n: seq.truth_angles[:, i] for i, n in enumerate(model.joint_names)}
     written.append(atomic_write_text(out / "truth.csv", format_csv(cols)))
+    tx, ty = seq.truth_pose[:, 0], seq.truth_pose[:, 1]
+    pose = {"frame": np.arange(seq.n_frames), "tx": tx, "ty": ty}
+    written.append(atomic_write_text(out / "pose.csv", format_csv(pose)))
     if png:
         for t, im in enumerate(seq.images):
             p = out / f"frame_{t:04d}.png"

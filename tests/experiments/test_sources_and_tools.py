@@ -38,7 +38,9 @@ def test_render_command_writes_frames_overlays_and_truth(tiny_dir, tmp_path):
     assert frames.shape[0] == 3 and frames.shape[1:3] == (90, 100)
     assert iio.imread(out / "overlay.gif").shape[0] == 3
     truth = parse_csv((out / "truth.csv").read_text())
-    assert len(truth["frame"]) == 3 and set(JOINT_NAMES) <= set(truth)
+    assert list(truth) == list(JOINT_NAMES) and len(truth[JOINT_NAMES[0]]) == 3
+    pose = parse_csv((out / "pose.csv").read_text())
+    assert list(pose) == ["frame", "tx", "ty"] and len(pose["frame"]) == 3
     assert len(list(out.glob("frame_*.png"))) == 3
     assert read_frames(out / "frames.gif").shape == (3, 90, 100, 3)  # a video file as frames
 
@@ -53,13 +55,14 @@ def test_frames_source_tracks_a_folder_of_images(tiny_dir, tmp_path):
     for p in sorted((tmp_path / "r").glob("frame_*.png")):
         p.rename(folder / p.name)
     truth = parse_csv((tmp_path / "r" / "truth.csv").read_text())
+    pose = parse_csv((tmp_path / "r" / "pose.csv").read_text())
     out = tmp_path / "tracked"
     code = main([
         "run", str(tiny_dir / "tiny.yaml"), "--out", str(out), "--quiet", "--methods", "cond",
         "--set", "sequence.source=frames", "--set", f"sequence.path={folder}",
-        "--set", f"sequence.initial_pose.translation=[{truth['tx'][0]}, {truth['ty'][0]}]",
+        "--set", f"sequence.initial_pose.translation=[{pose['tx'][0]}, {pose['ty'][0]}]",
         "--set", f"sequence.initial_pose.joint_angles={[float(truth[j][0]) for j in JOINT_NAMES]}",
-        "--set", f"sequence.truth_path={tiny_dir / 'motion.csv'}",
+        "--set", f"sequence.truth_path={tmp_path / 'r' / 'truth.csv'}",  # render's own truth
     ])  # fmt: skip
     assert code == 0
     frames = parse_csv((out / "cond" / "frames.csv").read_text())

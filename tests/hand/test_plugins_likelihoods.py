@@ -40,12 +40,15 @@ def setup():
             image = renderer.render(angles[t], POSE, rng).image
             frames.append((angles[t], pipeline.process(image)))
     edge = EdgeLikelihood(model, space)
-    area = SilhouetteLikelihood(model, space)
+    area = SilhouetteLikelihood(model, space, mode="area")
     overlap = SilhouetteLikelihood(model, space, mode="overlap")
-    combined = CombinedLikelihood([(edge, 1.0), (area, 1.0)])
+    pixels = SilhouetteLikelihood(model, space)
+    combined = CombinedLikelihood([(edge, 1.0), (pixels, 1.0)])
+    paper_edge = EdgeLikelihood(model, space, form="paper", detection=0.2, clutter=0.1)
     return SimpleNamespace(
         model=model, space=space, frames=frames, edge=edge, area=area, overlap=overlap,
-        combined=combined, renderer=renderer, pipeline=pipeline,
+        pixels=pixels, combined=combined, paper_edge=paper_edge, renderer=renderer,
+        pipeline=pipeline,
     )  # fmt: skip
 
 
@@ -65,13 +68,21 @@ def test_vectorised_equals_per_hypothesis_reference(setup):
     x[0, :2] = [-30.0, 400.0]  # entirely outside the image
     x[1, :2] = [15.0, 110.0]  # partly outside the image
     fingers = EdgeLikelihood(setup.model, setup.space, links=["index_distal", "palm"])
-    for lik in (setup.edge, setup.area, setup.overlap, setup.combined, fingers):
+    fingers_paper = EdgeLikelihood(
+        setup.model, setup.space, links=["index_distal", "palm"], form="paper"
+    )
+    liks = (setup.edge, setup.paper_edge, setup.area, setup.overlap, setup.pixels,
+            setup.combined, fingers, fingers_paper)  # fmt: skip
+    for lik in liks:
         fast = lik.log_likelihood(x, obs)
         ref = lik.log_likelihood_reference(x, obs)
         np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
     part, full = fingers.log_likelihood(x, obs), setup.edge.log_likelihood(x, obs)
     assert part[0] == full[0] == 0.0  # hypothesis 0 lies outside the image: no information
-    assert np.all(part[1:] < full[1:])
+    assert np.all(part[1:] != full[1:])
+    # in the paper's form every counted point adds log(1 + ...) >= 0
+    part, full = fingers_paper.log_likelihood(x, obs), setup.paper_edge.log_likelihood(x, obs)
+    assert part[0] == full[0] == 0.0 and np.all(part[1:] < full[1:])
 
 
 def test_reference_agrees_on_flat_poses_with_collinear_patch_borders(setup):
@@ -80,7 +91,7 @@ def test_reference_agrees_on_flat_poses_with_collinear_patch_borders(setup):
     theta, obs = setup.frames[0]
     poses = np.stack([named_pose("open"), named_pose("spread"), named_pose("point")])
     x = setup.space.from_render(poses, np.tile(POSE, (3, 1)))
-    for lik in (setup.edge, setup.area, setup.overlap):
+    for lik in (setup.edge, setup.area, setup.overlap, setup.pixels):
         np.testing.assert_allclose(
             lik.log_likelihood(x, obs), lik.log_likelihood_reference(x, obs), rtol=0, atol=1e-9
         )
@@ -138,7 +149,7 @@ def test_hidden_finger_moving_does_not_change_the_score(setup):
     qx, qy, _ = dense.quadrature(quads)
     tip = setup.model.link_names.index("middle_distal")
     assert batch.covered([(qx, qy, *dense.line_weights)])[0][:, tip].all()
-    for lik in (setup.edge, setup.area, setup.overlap, setup.combined):
+    for lik in (setup.edge, setup.area, setup.overlap, setup.pixels, setup.combined):
         s = lik.log_likelihood(x, obs)
         np.testing.assert_allclose(s, s[0], rtol=0, atol=1e-9)
     # control: the same motion of a visible joint does change the score
@@ -151,13 +162,13 @@ def test_hidden_finger_moving_does_not_change_the_score(setup):
 def test_occluded_points_contribute_nothing():
     model = ArticulatedModel(cardboard_hand())
     space = StateSpace.joint_space(model.joint_names)
-    edge = EdgeLikelihood(model, space)
+    edge = EdgeLikelihood(model, space, clutter=0.1)  # fixed lambda: points score clearly > 0
     x = space.from_render(named_pose("fist")[None], POSE[None])
     batch = edge.project(x)
     # An edge map full of edges: away from the border every point of one orientation scores
     # the same positive value, so the score is a sum over the visible points only.
     obs = SimpleNamespace(edges=np.ones((240, 320), bool), silhouette=None, cache={})
-    table = np.log1p(edge.gain * edge.response(obs))
+    table = edge.offset + np.log1p(edge.gain(obs) * edge.response(obs))
     inner = table[:, 20:-20, 20:-20]
     assert np.ptp(inner, axis=(1, 2)).max() < 1e-12 and inner.min() > 0
     ex, ey, orient, ok = edge.sample_points(batch.projection.quads)
@@ -166,6 +177,55 @@ def test_occluded_points_contribute_nothing():
     assert ok.all() and 0 < visible.sum() < visible.size  # some points are covered
     per_point = np.broadcast_to(inner[:, 0, 0][orient][..., None], visible.shape)
     np.testing.assert_allclose(edge.log_likelihood(x, obs), per_point[visible].sum())
+
+
+def test_edge_ratio_formula_by_hand(setup):
+    # one point's log p_k from the Poisson-clutter likelihood ratio, written out by hand
+    theta, obs = setup.frames[3]
+    x = setup.space.from_render(theta[None], POSE[None])
+    edge = EdgeLikelihood(setup.model, setup.space, detection=0.7, sigma_e=1.5, window=4.0)
+    valid, o, py, px = edge.counted(edge.project(x), obs.edges.shape)
+    lam = obs.edges.sum() / obs.edges.size  # clutter="auto": the edge-pixel fraction
+    assert edge.clutter_density(obs) == pytest.approx(lam, rel=1e-12)
+    total = 0.0
+    for oo, yy, xx in zip(o[valid], py[valid], px[valid], strict=True):
+        dx, dy, _ = line_taps(oo * np.pi / 16, 4.0, 1.5)
+        qy, qx = yy + dy, xx + dx
+        ok = (qy >= 0) & (qy < obs.edges.shape[0]) & (qx >= 0) & (qx < obs.edges.shape[1])
+        z = (dx * np.cos(oo * np.pi / 16) + dy * np.sin(oo * np.pi / 16))[ok]
+        hit = obs.edges[qy[ok], qx[ok]]
+        density = np.exp(-(z[hit] ** 2) / (2 * 1.5**2)) / (np.sqrt(2 * np.pi) * 1.5)
+        total += np.log((1 - 0.7) + 0.7 / lam * density.sum())
+    assert edge.log_likelihood(x, obs)[0] == pytest.approx(total, rel=1e-10)
+    # a fixed clutter density and the paper's form (no per-point constant)
+    paper = EdgeLikelihood(setup.model, setup.space, form="paper", detection=0.2, clutter=0.1)
+    resp = paper.response_at(obs, o, py, px, valid)
+    expected = np.log1p(resp[valid] / (np.sqrt(2 * np.pi) * 2.0 * 0.8 * 0.1)).sum()
+    assert paper.log_likelihood(x, obs)[0] == pytest.approx(expected, rel=1e-12)
+
+
+def test_edge_ratio_does_not_reward_visible_points_in_clutter(setup):
+    # random clutter: under the ratio form a counted point's expected log p_k is negative
+    # (a likelihood ratio has mean 1 under clutter alone), in the paper's form positive
+    rng = np.random.default_rng(11)
+    obs = SimpleNamespace(edges=rng.random((240, 320)) < 0.08, silhouette=None, cache={})
+    x = setup.space.from_render(named_pose("open")[None], POSE[None])
+    for lik, sign in ((setup.edge, -1), (setup.paper_edge, 1)):
+        valid = lik.counted(lik.project(x), (240, 320))[0]
+        assert sign * lik.log_likelihood(x, obs)[0] / valid.sum() > 0.05
+
+
+def test_pixels_mode_is_linear_in_the_symmetric_difference(setup):
+    rng = np.random.default_rng(12)
+    theta, obs = setup.frames[5]
+    x = _perturbed(setup.space, theta, 8.0, 6, rng)
+    cost = SilhouetteLikelihood(setup.model, setup.space, pixel_cost=0.2)
+    area, inter = cost.areas(cost.project(x), obs)
+    d = area + obs.silhouette.sum() - 2 * inter
+    np.testing.assert_allclose(cost.log_likelihood(x, obs), -0.2 * d, rtol=1e-12)
+    np.testing.assert_allclose(setup.pixels.log_likelihood(x, obs), -0.05 * d, rtol=1e-12)
+    overlap = setup.overlap.log_likelihood(x, obs)
+    np.testing.assert_allclose(overlap, -(d**2) / (2 * 500.0**2), rtol=1e-12)
 
 
 def test_quadrature_area_matches_rasterised_area(setup):
@@ -236,6 +296,14 @@ def test_bad_input_is_rejected(setup):
         EdgeLikelihood(setup.model, setup.space, links=["wrist"])
     with pytest.raises(ValueError, match="mode"):
         SilhouetteLikelihood(setup.model, setup.space, mode="iou")
+    with pytest.raises(ValueError, match="pixel_cost"):
+        SilhouetteLikelihood(setup.model, setup.space, pixel_cost=0.0)
+    with pytest.raises(ValueError, match="clutter"):
+        EdgeLikelihood(setup.model, setup.space, clutter="estimate")
+    with pytest.raises(ValueError, match="detection"):
+        EdgeLikelihood(setup.model, setup.space, detection=1.0)
+    with pytest.raises(ValueError, match="form"):
+        EdgeLikelihood(setup.model, setup.space, form="isard")
     with pytest.raises(TypeError, match="edges"):
         setup.edge.log_likelihood(np.zeros((1, 22)), object())
     with pytest.raises(ValueError, match="another model"):
