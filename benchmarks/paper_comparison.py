@@ -140,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per sequence (>= 3 for docs)")
     ap.add_argument("--docs", type=Path, default=ROOT / "docs")
     ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
+    ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
+                    help="config override passed to every run (repeatable)")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -153,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides = [f"seeds={seeds}", "output.plots=false", "output.animation=false"]
     if frames:
         overrides.append(f"sequence.n_frames={frames}")
+    overrides += args.sets
     if quick:  # tiny N and images so the smoke run takes seconds
         overrides += ["methods.*.n_particles=20", "sequence.render.supersample=1"]
     cfg = load_config("paper_comparison", overrides)

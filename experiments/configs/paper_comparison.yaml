@@ -31,6 +31,14 @@ sequence:
     seed: 0
 seeds: [0, 1, 2]
 metrics: {lost_fraction: 0.1, lost_run: 10}
+# Every method's likelihood is `edge_silhouette` at its defaults (hand/likelihoods.py): the
+# edge term as a likelihood ratio against Poisson clutter (form: ratio, detection 0.9, the
+# clutter density estimated per frame from its edge pixels, clutter: auto) plus the
+# per-pixel symmetric difference with the segmented silhouette (mode: pixels, pixel_cost
+# 0.05 nats per pixel). The paper's own forms stay available, e.g.
+#   --set 'methods.*.likelihood.params.edge.form=paper'
+#   --set 'methods.*.likelihood.params.silhouette.mode=area'
+# (benchmarks/likelihood_diagnostics.py compares them).
 methods:
   # The paper's first baseline: 5000 hypotheses around the previous estimate, 5 deg per
   # joint, each weighted by its likelihood alone (prior = the search Gaussian, proposal =
