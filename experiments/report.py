@@ -41,20 +41,33 @@ def _fmt(v: Any, spec: str = ".2f", pct: bool = False) -> str:
 
 
 def method_summaries(payloads: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """``{method: {"per_seed": {seed: summary}, "aggregate": {...}, ...}}`` from run payloads.
+    """``{method: {"per_seed": {run: summary}, "aggregate": {...}, ...}}`` from run payloads.
 
+    A run is keyed by its seed (``"0"``) when all payloads share one sequence, and by
+    sequence and seed (``"s6_scissors_t1/0"``) when they span several, so that runs of
+    different sequences never overwrite each other; the aggregate is over all of them.
     Failed runs appear under ``"failed"`` with their error; they are left out of the
     aggregate.
     """
+    names = {(p.get("sequence") or {}).get("name") for p in payloads}
+
+    def run_key(p: Mapping[str, Any]) -> str:
+        if len(names) <= 1:
+            return str(p["seed"])
+        return f"{(p.get('sequence') or {}).get('name')}/{p['seed']}"
+
     out: dict[str, dict[str, Any]] = {}
     for p in payloads:
         m = out.setdefault(p["method"], {"per_seed": {}, "failed": {}})
+        key = run_key(p)
+        if key in m["per_seed"] or key in m["failed"]:
+            raise ValueError(f"two runs of method {p['method']!r} share the key {key!r}")
         if p.get("status") == "ok":
-            m["per_seed"][str(p["seed"])] = p["summary"]
+            m["per_seed"][key] = p["summary"]
             m.setdefault("state_space", p.get("state_space"))
             m.setdefault("weighting", p.get("weighting"))
         else:
-            m["failed"][str(p["seed"])] = p.get("error")
+            m["failed"][key] = p.get("error")
     for m in out.values():
         m["aggregate"] = aggregate_runs(m["per_seed"]) if m["per_seed"] else None
         if not m["failed"]:
@@ -83,7 +96,7 @@ _COLUMNS = (
     ("joint", "joint err (deg)"),
     ("tip", "tip err (px)"),
     ("fps", "fps"),
-    ("seeds", "seeds (lost)"),
+    ("seeds", "runs (lost)"),
 )
 
 

@@ -77,3 +77,23 @@ def test_summary_and_aggregate():
     assert agg["tracked_fraction"] == pytest.approx(0.75)
     assert agg["lost_at_frame"] == 10.0 and agg["n_lost"] == 1 and agg["n_seeds"] == 2
     assert aggregate_runs([never])["lost_at_frame"] is None
+
+
+def _payload(seq: str, seed: int, tracked: float) -> dict:
+    summary = {"tracked_fraction": tracked, "lost_at_frame": None, "mean_joint_error_deg": 1.0,
+               "mean_tip_error_px": 2.0, "fps": 10.0, "n_particles": 10, "n_frames": 20}
+    return {"method": "m", "seed": seed, "status": "ok", "sequence": {"name": seq},
+            "summary": summary}
+
+
+def test_method_summaries_keep_runs_of_different_sequences_apart():
+    from experiments.report import method_summaries
+
+    runs = [_payload("a", 0, 1.0), _payload("a", 1, 0.5), _payload("b", 0, 0.0),
+            _payload("b", 1, 0.5)]  # fmt: skip
+    m = method_summaries(runs)["m"]
+    assert sorted(m["per_seed"]) == ["a/0", "a/1", "b/0", "b/1"]
+    assert m["aggregate"]["n_seeds"] == 4
+    assert m["aggregate"]["tracked_fraction"] == pytest.approx(0.5)
+    # one sequence: runs are keyed by seed alone
+    assert sorted(method_summaries(runs[:2])["m"]["per_seed"]) == ["0", "1"]
