@@ -96,7 +96,8 @@ def render_trajectory(
     Writes ``frames.gif`` (the synthetic frames), ``overlay.gif`` (the true model drawn over
     them, front faces green, back faces red), ``truth.csv`` (the true joint angles per frame:
     a plain trajectory, usable as ``sequence.truth_path``), ``pose.csv`` (frame and the
-    drifting translation ``tx, ty``) and, with ``png``, every frame as ``frame_XXXX.png``.
+    drifting translation ``tx, ty``) and, with ``png``, every frame as a PNG
+    (``frame_0000.png``, ``frame_0001.png``, ...).
 
     Parameters
     ----------
