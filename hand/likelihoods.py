@@ -131,6 +131,41 @@ def line_taps(angle: float, window: float, sigma: float) -> tuple[np.ndarray, ..
     return np.array(dx, dtype=np.int64), np.array(dy, dtype=np.int64), np.array(w)
 
 
+_PAIRWISE_BLOCK = 128  # numpy's pairwise-summation block (PW_BLOCKSIZE)
+
+
+def _row_sum(cols: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(cols, axis=1).sum(axis=1)`` bit for bit, from the columns.
+
+    numpy sums a contiguous row of ``t <= 128`` doubles sequentially from 0 when ``t < 8``,
+    else into 8 interleaved accumulators combined as ``((r0+r1)+(r2+r3))+((r4+r5)+(r6+r7))``
+    and then adds the remaining ``t % 8`` values in order; this repeats those additions.
+    The columns are used as scratch space (overwritten).
+    """
+    t = len(cols)
+    if t < 8:
+        out = cols[0]
+        out += 0.0  # numpy's sequential sum starts from 0.0
+        for c in cols[1:]:
+            out += c
+        return out
+    acc = cols[:8]
+    i = 8
+    while i < t - t % 8:
+        for k in range(8):
+            acc[k] += cols[i + k]
+        i += 8
+    for k in (0, 2, 4, 6):
+        acc[k] += acc[k + 1]
+    acc[0] += acc[2]
+    acc[4] += acc[6]
+    out = acc[0]
+    out += acc[4]
+    for c in cols[i:]:
+        out += c
+    return out
+
+
 def _combine(quads: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Linear combinations of the corners: ``quads (N, L, 4, 2)``, ``weights (S, 4)`` ->
     ``x, y`` each ``(N, L, S)`` (one matrix product per coordinate)."""
@@ -660,10 +695,16 @@ class EdgeLikelihood(_ProjectedLikelihood):
             for i, (dx, dy, wt) in enumerate(self._taps):
                 off[i, : dx.size] = dy * wp + dx
                 g[i, : dx.size] = wt
-            self._tap_table = (wp, off, g)
-        _, off, g = self._tap_table
+            # per-tap columns (t_max, n_orient): one 1-D gather per tap below
+            self._tap_table = (wp, off, g, np.ascontiguousarray(off.T), np.ascontiguousarray(g.T))
+        _, off, g, off_t, g_t = self._tap_table
         base = (py + pad) * wp + (px + pad)
-        return (e.ravel()[base[:, None] + off[o]] * g[o]).sum(axis=1)
+        if off.shape[1] > _PAIRWISE_BLOCK:
+            return (e.ravel()[base[:, None] + off[o]] * g[o]).sum(axis=1)
+        # Column by column, without the (m, t_max) temporaries; _row_sum adds the columns in
+        # the order numpy's row sum (pairwise summation) uses, so the result is bit-identical.
+        ef = e.ravel()
+        return _row_sum([ef[base + off_t[j][o]] * g_t[j][o] for j in range(off.shape[1])])
 
     def response_at(
         self,

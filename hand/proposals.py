@@ -277,6 +277,16 @@ class ManifoldProposal:
             ``(N,)`` each: nearest edge and its ``s``; ``at_basis`` is the basis index the
             parent sits at (it then switches among that basis's edges) or -1 (interior).
         """
+        # one-entry memo: a filter step locates the same parents in propose and again in
+        # log_density_paired; keyed by the exact bytes (signed zeros, NaNs), shape and dtype
+        key = (
+            articulation.shape,
+            articulation.dtype.str,
+            np.ascontiguousarray(articulation).tobytes(),
+        )
+        memo = getattr(self, "_locate_memo", None)
+        if memo is not None and memo[0] == key:
+            return tuple(v.copy() for v in memo[1])
         e, s, _ = nearest_segment(articulation, self.bases, self.edges)
         tol = self.basis_tolerance
         at = np.full(e.shape, -1, dtype=np.int64)
@@ -284,6 +294,7 @@ class ManifoldProposal:
         near_j = s <= tol
         at[near_i] = self.edges[e[near_i], 0]
         at[near_j] = self.edges[e[near_j], 1]
+        self._locate_memo = (key, (e.copy(), s.copy(), at.copy()))
         return e, s, at
 
     # ------------------------------------------------------------------ sampling
