@@ -144,10 +144,9 @@ class RandomSearchPrior:
         sigma_rotation_rad: float = 0.02,
         sigma_log_scale: float = 0.01,
     ) -> None:
-        from hand.proposals import RandomSearchProposal
-
-        ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
-        self._q = RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
+        self._q = _random_search_proposal(
+            state_space, joint_sigma, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        )
 
     def set_center(self, center: np.ndarray | None) -> None:
         """Centre the next hypotheses on ``center`` (the previous weighted mean)."""

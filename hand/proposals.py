@@ -188,6 +188,7 @@ class ManifoldProposal:
         if not 0.0 <= basis_tolerance < 0.5:
             raise ValueError(f"basis_tolerance must be in [0, 0.5), got {basis_tolerance}")
         self.basis_tolerance = float(basis_tolerance)
+        self._locate_memo: tuple | None = None  # see locate()
         self._precompute()
 
     @property
@@ -284,7 +285,7 @@ class ManifoldProposal:
             articulation.dtype.str,
             np.ascontiguousarray(articulation).tobytes(),
         )
-        memo = getattr(self, "_locate_memo", None)
+        memo = self._locate_memo
         if memo is not None and memo[0] == key:
             return tuple(v.copy() for v in memo[1])
         e, s, _ = nearest_segment(articulation, self.bases, self.edges)

@@ -75,20 +75,14 @@ print(registry.get("proposal", "my_plugins:StudentTProposal").params_model.model
 # 3. Track with it from an experiment file (the import path form).
 from experiments.cli import main
 
-quick = (
-    [
-        "--set",
-        "sequence.n_frames=4",
-        "--set",
-        "methods.*.n_particles=20",
-        "--set",
-        "output.animation=false",
-        "--set",
-        "output.plots=false",
-    ]
-    if QUICK
-    else []
-)
+# quick mode (the test suite): few frames and particles, no plots or animation
+quick_settings = [
+    "sequence.n_frames=4",
+    "methods.*.n_particles=20",
+    "output.animation=false",
+    "output.plots=false",
+]
+quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 config = HERE / "custom_plugin.yaml"
 assert main(["run", str(config), "--out", "runs/plugin", "--quiet", *quick]) == 0
 # The short name works too, in any process that imported my_plugins:

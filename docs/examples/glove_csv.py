@@ -82,20 +82,14 @@ from pathlib import Path
 from experiments.cli import main
 
 config = Path(__file__).with_name("swap_proposal.yaml")
-quick = (
-    [
-        "--set",
-        "sequence.n_frames=5",
-        "--set",
-        "methods.*.n_particles=20",
-        "--set",
-        "output.animation=false",
-        "--set",
-        "output.plots=false",
-    ]
-    if QUICK
-    else []
-)
+# quick mode (the test suite): few frames and particles, no plots or animation
+quick_settings = [
+    "sequence.n_frames=5",
+    "methods.*.n_particles=20",
+    "output.animation=false",
+    "output.plots=false",
+]
+quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 assert (
     main(
         [

@@ -97,22 +97,15 @@ shutil.copy(Path(__file__).with_name("other_object.yaml"), "other_object.yaml")
 
 from experiments.cli import main
 
-quick = (
-    [
-        "--set",
-        "methods.*.n_particles=20",
-        "--set",
-        "seeds=[0]",
-        "--set",
-        "sequence.n_frames=4",
-        "--set",
-        "output.animation=false",
-        "--set",
-        "output.plots=false",
-    ]
-    if QUICK
-    else []
-)
+# quick mode (the test suite): few frames and particles, no plots or animation
+quick_settings = [
+    "methods.*.n_particles=20",
+    "seeds=[0]",
+    "sequence.n_frames=4",
+    "output.animation=false",
+    "output.plots=false",
+]
+quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 assert main(["run", "other_object.yaml", "--out", "runs/figure", "--quiet", *quick]) == 0
 # --8<-- [end:config]
 assert Path("runs/figure/summary.json").is_file()

@@ -93,20 +93,14 @@ from pathlib import Path
 from experiments.cli import main
 
 config = Path(__file__).with_name("swap_proposal.yaml")
-quick = (
-    [
-        "--set",
-        f"sequence.n_frames={N_FRAMES}",
-        "--set",
-        "methods.*.n_particles=20",
-        "--set",
-        "output.animation=false",
-        "--set",
-        "output.plots=false",
-    ]
-    if QUICK
-    else []
-)
+# quick mode (the test suite): few frames and particles, no plots or animation
+quick_settings = [
+    f"sequence.n_frames={N_FRAMES}",
+    "methods.*.n_particles=20",
+    "output.animation=false",
+    "output.plots=false",
+]
+quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 assert main(["run", str(config), "--out", "runs/swap_proposal", "--quiet", *quick]) == 0
 # --8<-- [end:config]
 assert Path("runs/swap_proposal/summary.json").is_file()

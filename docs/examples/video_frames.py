@@ -49,20 +49,14 @@ for png in sorted(Path("rendered").glob("frame_*.png")):
 # --8<-- [start:run]
 # 2. The experiment file names the folder, the first frame's state and (optionally) the truth.
 shutil.copy(Path(__file__).with_name("video_frames.yaml"), "video_frames.yaml")
-quick = (
-    [
-        "--set",
-        f"sequence.n_frames={N_FRAMES}",
-        "--set",
-        "methods.*.n_particles=20",
-        "--set",
-        "output.animation=false",
-        "--set",
-        "output.plots=false",
-    ]
-    if QUICK
-    else []
-)
+# quick mode (the test suite): few frames and particles, no plots or animation
+quick_settings = [
+    f"sequence.n_frames={N_FRAMES}",
+    "methods.*.n_particles=20",
+    "output.animation=false",
+    "output.plots=false",
+]
+quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 assert main(["run", "video_frames.yaml", "--out", "runs/video", "--quiet", *quick]) == 0
 
 # 3. The estimate, frame by frame (joint angles in degrees, translation in pixels).
