@@ -1,12 +1,18 @@
-"""Overlay animations: the tracked model drawn over the frames (front green, back red).
+"""Overlay animations: the estimate drawn over the truth on the frames themselves.
 
-``handsmc run`` writes one GIF for the best and one for the worst method (ranked by tracked
-fraction, then fingertip error), from the first seed that ran: the estimate drawn over the
-frames, next to the ground truth when it is known.
+``handsmc run`` writes one GIF for the best and one for the worst method (the first and the
+last of :data:`experiments.report.RANKING`: mean fingertip error over all frames), from the
+first seed that ran. On each frame the ground truth, when it is known, is a translucent blue
+fill and the estimate an outline over it (front faces green, back faces red, as in the
+paper), so a drift off the hand shows at a glance. Every frame is shown, or an even
+subsample (every k-th frame) when the sequence is longer than ``output.animation_frames``,
+at 30 / k frames per second (real time for 30 Hz recordings, at least 8), under a caption
+naming the method, the seed, the frame and its fingertip error.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -16,14 +22,45 @@ import numpy as np
 from experiments.config import ExperimentConfig
 from experiments.io import atomic_path
 
-__all__ = ["overlay_frames", "write_gif", "write_overlay_gifs", "frame_indices"]
+__all__ = [
+    "overlay_frames",
+    "comparison_frames",
+    "write_gif",
+    "write_overlay_gifs",
+    "frame_indices",
+    "animation_fps",
+    "TRUTH_COLOUR",
+    "RECORDING_RATE_HZ",
+]
+
+#: Fill of the ground truth in the overlay animations (RGB).
+TRUTH_COLOUR: tuple[int, int, int] = (40, 110, 255)
+#: The frame rate assumed for a sequence when choosing the animation's rate.
+RECORDING_RATE_HZ: float = 30.0
 
 
 def frame_indices(n_frames: int, max_frames: int) -> np.ndarray:
-    """At most ``max_frames`` evenly spaced frame indices of ``n_frames`` (first and last kept)."""
-    if n_frames <= max_frames:
-        return np.arange(n_frames)
-    return np.unique(np.round(np.linspace(0, n_frames - 1, max_frames)).astype(int))
+    """Every frame, or every k-th (k the smallest step giving at most ``max_frames``).
+
+    Examples
+    --------
+    >>> frame_indices(5, 10).tolist()
+    [0, 1, 2, 3, 4]
+    >>> frame_indices(10, 4).tolist()
+    [0, 3, 6, 9]
+    """
+    step = max(1, math.ceil(n_frames / max(1, max_frames)))
+    return np.arange(0, n_frames, step)
+
+
+def animation_fps(step: int, fps: float | None = None) -> float:
+    """``fps`` if given, else real time for a 30 Hz recording shown every ``step`` frames.
+
+    At least 8 frames per second, so a strongly subsampled sequence does not crawl.
+    """
+    if fps is not None:
+        return float(fps)
+    return max(8.0, RECORDING_RATE_HZ / max(1, int(step)))
 
 
 def overlay_frames(
@@ -41,6 +78,66 @@ def overlay_frames(
     ]
 
 
+def _outline(out: np.ndarray, proj: Any, t: int, width: int = 2) -> None:
+    """Draw the patches' outlines of pose ``t`` (front green, back red) into ``out``."""
+    from skimage import draw
+
+    from hand.overlay import BACK_COLOUR, FRONT_COLOUR
+
+    shape = out.shape[:2]
+    for link in np.argsort(proj.depth[t], kind="stable"):
+        q = proj.quads[t, link]
+        col = np.array(FRONT_COLOUR if proj.front[t, link] else BACK_COLOUR, dtype=float)
+        for a, b in ((0, 1), (1, 2), (2, 3), (3, 0)):
+            for d in range(width):
+                rr, cc, val = draw.line_aa(
+                    int(round(q[a, 1])) + d, int(round(q[a, 0])),
+                    int(round(q[b, 1])) + d, int(round(q[b, 0])),
+                )  # fmt: skip
+                ok = (rr >= 0) & (rr < shape[0]) & (cc >= 0) & (cc < shape[1])
+                rr, cc, val = rr[ok], cc[ok], val[ok, None]
+                out[rr, cc] = (1 - val) * out[rr, cc] + val * col
+
+
+def _fill(out: np.ndarray, proj: Any, t: int, alpha: float = 0.45) -> None:
+    """Fill the patches of pose ``t`` with :data:`TRUTH_COLOUR` into ``out``."""
+    from skimage import draw
+
+    col = np.array(TRUTH_COLOUR, dtype=float)
+    mask = np.zeros(out.shape[:2], dtype=bool)
+    for link in range(proj.quads.shape[1]):
+        q = proj.quads[t, link]
+        rr, cc = draw.polygon(q[:, 1], q[:, 0], shape=out.shape[:2])
+        mask[rr, cc] = True
+    out[mask] = (1 - alpha) * out[mask] + alpha * col
+
+
+def comparison_frames(
+    model: Any,
+    images: np.ndarray,
+    est_angles: np.ndarray,
+    est_poses: np.ndarray,
+    truth_angles: np.ndarray | None = None,
+    truth_poses: np.ndarray | None = None,
+) -> list[np.ndarray]:
+    """Frames with the truth filled (when given) and the estimate outlined over it."""
+    images = np.asarray(images)
+    est = model.project(np.asarray(est_angles, dtype=float), np.asarray(est_poses, dtype=float))
+    truth = None
+    if truth_angles is not None and truth_poses is not None:
+        truth = model.project(
+            np.asarray(truth_angles, dtype=float), np.asarray(truth_poses, dtype=float)
+        )
+    frames = []
+    for t in range(images.shape[0]):
+        out = np.asarray(images[t], dtype=float).copy()
+        if truth is not None:
+            _fill(out, truth, t)
+        _outline(out, est, t)
+        frames.append(np.clip(np.round(out), 0, 255).astype(np.uint8))
+    return frames
+
+
 def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 10.0) -> Path:
     """Write ``frames`` as a looping GIF, atomically; returns the path."""
     from hand.overlay import save_gif
@@ -51,13 +148,26 @@ def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 10.0)
     return path
 
 
-def _label(frame: np.ndarray, text: str) -> np.ndarray:
-    """A thin dark banner with ``text`` above the frame (Pillow's default bitmap font)."""
+def _font(size: int) -> Any:
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def _label(frame: np.ndarray, lines: Sequence[str], size: int = 12) -> np.ndarray:
+    """A dark banner with one or more lines of text above the frame."""
     from PIL import Image, ImageDraw
 
-    h, w = frame.shape[:2]
-    banner = Image.new("RGB", (w, 14), (32, 32, 32))
-    ImageDraw.Draw(banner).text((3, 1), text, fill=(255, 255, 255))
+    w = frame.shape[1]
+    step = size + 4
+    banner = Image.new("RGB", (w, step * len(lines) + 4), (24, 24, 24))
+    draw = ImageDraw.Draw(banner)
+    font = _font(size)
+    for i, text in enumerate(lines):
+        draw.text((4, 2 + i * step), text, fill=(255, 255, 255), font=font)
     return np.concatenate([np.asarray(banner), frame], axis=0)
 
 
@@ -69,8 +179,9 @@ def write_overlay_gifs(
 ) -> list[Path]:
     """Write ``overlay_<kind>_<method>.gif`` for each ``{kind: method}`` in ``picks``.
 
-    The estimate (left) and, when known, the truth (right) over at most
-    ``config.output.animation_frames`` frames of the first seed of each method.
+    The first seed of each method: the truth filled and the estimate outlined over it on the
+    same frame, over every frame or an even subsample (``config.output.animation_frames``
+    at most), at :func:`animation_fps`.
     """
     from experiments.runner import _cached_sequence
     from experiments.sequences import build_object
@@ -78,10 +189,13 @@ def write_overlay_gifs(
     _, model, _ = build_object(config.object)
     seq = _cached_sequence(config)
     idx = frame_indices(seq.n_frames, config.output.animation_frames)
+    step = int(idx[1] - idx[0]) if idx.size > 1 else 1
+    fps = animation_fps(step, config.output.animation_fps)
     images = seq.images[idx]
-    truth = None
-    if seq.truth_angles is not None and seq.truth_pose is not None:
-        truth = overlay_frames(model, images, seq.truth_angles[idx], seq.truth_pose[idx])
+    has_truth = seq.truth_angles is not None and seq.truth_pose is not None
+    truth_a = seq.truth_angles[idx] if has_truth else None
+    truth_p = seq.truth_pose[idx] if has_truth else None
+    legend = "fill: truth, outline: estimate" if has_truth else "outline: estimate (no truth)"
     written = []
     for kind, method in picks.items():
         runs = sorted(
@@ -92,16 +206,18 @@ def write_overlay_gifs(
             continue
         p = runs[0]
         arr = p["arrays"]
-        est = overlay_frames(
+        frames = comparison_frames(
             model, images, np.asarray(arr["estimate_angles"])[idx],
-            np.asarray(arr["estimate_pose"])[idx],
+            np.asarray(arr["estimate_pose"])[idx], truth_a, truth_p,
         )  # fmt: skip
         tip = np.asarray(arr["tip_error"])[idx]
-        frames = []
+        labelled = []
         for i, t in enumerate(idx):
-            pane = est[i] if truth is None else np.concatenate([est[i], truth[i]], axis=1)
-            err = "" if not np.isfinite(tip[i]) else f" tip err {tip[i]:.1f}px"
-            side = "" if truth is None else " | right: truth"
-            frames.append(_label(pane, f"{kind}: {method} s{p['seed']} f{t}{err}{side}"))
-        written.append(write_gif(out_dir / f"overlay_{kind}_{method}.gif", frames))
+            err = f"tip error {tip[i]:.1f} px" if np.isfinite(tip[i]) else "no tip truth"
+            labelled.append(_label(frames[i], [
+                f"{kind}: {method} (seed {p['seed']})",
+                f"frame {t + 1}/{seq.n_frames}, {err}",
+                legend,
+            ], size=max(9, min(13, images.shape[2] // 25))))  # fmt: skip
+        written.append(write_gif(out_dir / f"overlay_{kind}_{method}.gif", labelled, fps=fps))
     return written

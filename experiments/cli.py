@@ -4,13 +4,14 @@ Commands
 --------
 ``handsmc run CONFIG [--out DIR] [--methods a,b] [--set key=value ...] [--workers N]``
     run an experiment file (or a built-in config name); writes config.yaml, <method>/frames.csv,
-    summary.json, report.md, plots and overlay animations.
+    <method>/trajectory_seed<S>.csv, summary.json, report.md, plots and overlay animations.
+    A folder that already holds results needs ``--overwrite`` or ``--resume``.
 ``handsmc demo [--out DIR]``
     the paper's comparison on a shipped real-motion sequence (the embedded ``demo`` config).
 ``handsmc sweep CONFIG --grid key=v1,v2 ... [--executor local|dask] [--address URL]``
     the product of methods x grid values x seeds, resumable, on a process pool or Dask.
 ``handsmc validate CONFIG [--set ...]``
-    check a file and print the fully resolved config.
+    check a file (and that its sequence exists and parses) and print the resolved config.
 ``handsmc plugins``
     list the registered plug-ins and their parameters.
 ``handsmc learn``, ``handsmc render``, ``handsmc export-trajectories``
@@ -24,6 +25,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["build_parser", "main"]
 
@@ -41,12 +43,30 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--methods", default=None, help="comma-separated subset of the methods")
 
 
+def _add_out_mode(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--overwrite", action="store_true", help="replace the results in --out")
+    g.add_argument(
+        "--resume", action="store_true", help="keep the runs finished in --out; run the rest"
+    )
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("handsmc")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``handsmc`` command."""
     parser = argparse.ArgumentParser(
         prog="handsmc",
         description="Sequential Monte Carlo tracking of natural hand articulation.",
     )
+    parser.add_argument("--version", action="version", version=f"handsmc {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("run", help="run an experiment file")
@@ -54,12 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default: runs/<name>-<hash>)")
     p.add_argument("--workers", type=int, default=1, help="parallel runs (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_out_mode(p)
 
     p = sub.add_parser("demo", help="the paper's comparison on a shipped real-motion sequence")
     p.add_argument("--out", default="handsmc-demo", help="output folder (default handsmc-demo)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_out_mode(p)
 
     p = sub.add_parser("sweep", help="run a grid of runs (resumable; local pool or Dask)")
     _add_config_args(p)
@@ -112,14 +134,32 @@ def _methods(arg: str | None) -> list[str] | None:
     return None if arg is None else [m for m in arg.split(",") if m.strip()]
 
 
+def _mode(args: argparse.Namespace) -> str:
+    return "overwrite" if args.overwrite else "resume" if args.resume else "new"
+
+
+def _print_result(result: Any) -> None:
+    print(result.table, end="")
+    if result.resumed:
+        print(f"kept {len(result.resumed)} finished runs: {', '.join(result.resumed)}")
+    if result.outcome:
+        print("What happened:")
+        for line in result.outcome:
+            print(f"  - {line.replace('**', '').replace('`', '')}")
+    for note in result.notes:
+        print(f"note: {note}")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from experiments.experiment import run_experiment
     from experiments.loading import load_config, select_methods
 
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
-    result = run_experiment(cfg, args.out, workers=args.workers, progress=not args.quiet)
-    print(result.table, end="")
-    print(f"results in {result.out_dir}")
+    result = run_experiment(
+        cfg, args.out, workers=args.workers, progress=not args.quiet, mode=_mode(args)
+    )
+    _print_result(result)
+    print(f"report: {Path(result.out_dir) / 'report.md'}")
     _report_failures(result.failed)
     return 1 if result.failed else 0
 
@@ -135,10 +175,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     cfg = load_config("demo", args.overrides)
     workers = 2 if args.workers is None else args.workers
-    result = run_experiment(cfg, args.out, workers=workers, progress=not args.quiet)
-    print(result.table, end="")
-    for note in result.notes:
-        print(f"note: {note}")
+    result = run_experiment(
+        cfg, args.out, workers=workers, progress=not args.quiet, mode=_mode(args)
+    )
+    _print_result(result)
     print(f"report: {Path(result.out_dir) / 'report.md'} ({result.wall_s:.0f} s)")
     _report_failures(result.failed)
     return 1 if result.failed else 0
@@ -177,9 +217,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from experiments.loading import config_hash, dump_config, load_config, select_methods
+    from experiments.sequences import check_sequence
 
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
+    what = check_sequence(cfg)
     print(dump_config(cfg), end="")
+    print(f"# sequence: {what}")
     print(f"# valid; config hash {config_hash(cfg)}")
     return 0
 

@@ -188,6 +188,11 @@ class SequenceConfig(StrictModel):
         default_factory=dict, description="parameters of the observation pipeline"
     )
     initial_pose: InitialPoseConfig | None = None
+    clip_to_limits: bool = Field(
+        False,
+        description="clip trajectory angles outside the object's joint limits (counted in the "
+        "report) instead of rejecting the file",
+    )
 
     _abs_paths = field_validator("path", "truth_path")(_resolve_path)
 
@@ -266,7 +271,13 @@ class OutputConfig(StrictModel):
     dir: str | None = Field(None, description="default output folder (--out overrides)")
     plots: bool = True
     animation: bool = True
-    animation_frames: int = Field(40, ge=2, description="at most this many frames per GIF")
+    animation_frames: int = Field(
+        100, ge=2, description="at most this many frames per GIF (an even subsample: every k-th)"
+    )
+    animation_fps: float | None = Field(
+        None, gt=0, description="GIF frame rate; default: 30 Hz divided by the subsampling step "
+        "(real time for 30 Hz recordings), at least 8"
+    )
 
 
 class ExperimentConfig(StrictModel):

@@ -38,6 +38,7 @@ __all__ = [
     "load_config_text",
     "config_from_dict",
     "parse_override",
+    "split_key",
     "apply_overrides",
     "select_methods",
     "dump_config",
@@ -109,6 +110,32 @@ def _step_into(node: Any, part: str, path: str, create: bool) -> list[tuple[Any,
     )
 
 
+def split_key(key: str) -> list[str]:
+    """The parts of a dotted override key; ``a[3].b`` and ``a[*]`` index lists like ``a.3.b``.
+
+    Examples
+    --------
+    >>> split_key("methods[4].n_particles")
+    ['methods', '4', 'n_particles']
+    >>> split_key("methods.*.proposal.params.sigma")
+    ['methods', '*', 'proposal', 'params', 'sigma']
+
+    Raises
+    ------
+    ConfigError
+        For an empty part (``a..b``) or an unclosed bracket.
+    """
+    text = re.sub(r"\[([^\[\]]*)\]", r".\1", key.strip())
+    parts = text.split(".")
+    if "[" in text or "]" in text or any(not p.strip() for p in parts):
+        raise ConfigError(
+            f"bad override key {key!r}: expected dotted.key, with list entries as .3, [3], "
+            ".name or .* (e.g. methods[0].n_particles)",
+            source="--set",
+        )
+    return [p.strip() for p in parts]
+
+
 def apply_overrides(
     data: dict[str, Any],
     overrides: Iterable[tuple[str, Any]],
@@ -123,7 +150,7 @@ def apply_overrides(
     """
     out = copy.deepcopy(data)
     for key, value in overrides:
-        parts = key.split(".")
+        parts = split_key(key)
         nodes: list[tuple[Any, tuple[Any, ...]]] = [(out, ())]
         for depth, part in enumerate(parts):
             last = depth == len(parts) - 1

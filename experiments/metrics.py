@@ -17,7 +17,21 @@ lost
     frames whose fingertip error exceeds ``fraction`` (10 %) of the hand length in pixels;
     ``lost_at_frame`` is that frame's index (0-based), ``None`` when it never happens.
 tracked fraction
-    frames before the loss divided by the number of frames (1.0 when never lost).
+    frames before the loss divided by the number of frames (1.0 when never lost); ``None``
+    when no frame has a fingertip truth (nothing was measured, so nothing is claimed).
+on-track fraction
+    frames whose fingertip error is within the threshold, over the frames with truth, before
+    *or after* a loss; ``recovered_frames`` counts the frames within the threshold after the
+    loss (a tracker that drifts off and comes back).
+degenerate frames
+    frames whose ESS is below :data:`DEGENERATE_ESS` (about one particle carries all the
+    weight); when that holds on most frames the filter has degenerated to a greedy search
+    around one hypothesis (:func:`is_degenerate`).
+ranking
+    methods are ranked by the mean fingertip error over all frames with truth, lower first
+    (the area under each curve of ``error_vs_frame.png``), then by the mean joint-angle
+    error; the report's "best" and "worst" overlays are the first and the last of that
+    ranking (:func:`rank_key`).
 
 Frames without ground truth have NaN errors; a NaN never counts as above the threshold.
 
@@ -49,7 +63,13 @@ __all__ = [
     "tracked_fraction",
     "summarise_run",
     "aggregate_runs",
+    "on_track_fraction",
+    "recovered_frames",
+    "ess_summary",
+    "is_degenerate",
+    "rank_key",
     "SUMMARY_KEYS",
+    "DEGENERATE_ESS",
 ]
 
 #: The keys of a run summary (:func:`summarise_run`) that reports tabulate.
@@ -60,7 +80,16 @@ SUMMARY_KEYS: tuple[str, ...] = (
     "mean_tip_error_px",
     "fps",
     "n_particles",
+    "on_track_fraction",
+    "recovered_frames",
+    "degenerate_fraction",
+    "median_ess",
 )
+
+#: A frame whose ESS is below this is *degenerate*: about one particle carries the weight.
+DEGENERATE_ESS: float = 2.0
+#: A run (or a method, over its runs) is flagged when this fraction of frames is degenerate.
+DEGENERATE_SHARE: float = 0.5
 
 
 def _as_2d(a: np.ndarray, name: str) -> np.ndarray:
@@ -215,6 +244,80 @@ def tracked_fraction(lost_at: int | None, n_frames: int) -> float:
     return 1.0 if lost_at is None else float(lost_at) / float(n_frames)
 
 
+def on_track_fraction(tip_error: np.ndarray, threshold: float) -> float | None:
+    """Frames with a fingertip error within ``threshold``, over the frames with truth.
+
+    Returns ``None`` when no frame has truth (all NaN).
+
+    Examples
+    --------
+    >>> on_track_fraction(np.array([1.0, 30.0, np.nan, 2.0]), threshold=10.0)
+    0.6666666666666666
+    """
+    err = np.asarray(tip_error, dtype=float)
+    known = np.isfinite(err)
+    if not known.any():
+        return None
+    return float(np.count_nonzero(err[known] <= threshold) / np.count_nonzero(known))
+
+
+def recovered_frames(tip_error: np.ndarray, threshold: float, lost_at: int | None) -> int:
+    """Frames within ``threshold`` after the loss at ``lost_at`` (0 when never lost).
+
+    Examples
+    --------
+    >>> err = np.r_[np.zeros(3), np.full(10, 50.0), np.zeros(4)]
+    >>> recovered_frames(err, 10.0, lost_at_frame(err, 10.0, run=10))
+    4
+    """
+    if lost_at is None:
+        return 0
+    err = np.asarray(tip_error, dtype=float)[lost_at:]
+    return int(np.count_nonzero(np.isfinite(err) & (err <= threshold)))
+
+
+def ess_summary(ess: np.ndarray, n_particles: int) -> dict[str, Any]:
+    """``median_ess`` and ``degenerate_fraction`` (frames with ESS < :data:`DEGENERATE_ESS`).
+
+    Examples
+    --------
+    >>> ess_summary(np.array([1.0, 1.2, 50.0]), 100)["degenerate_fraction"]
+    0.6666666666666666
+    """
+    e = np.asarray(ess, dtype=float)
+    e = e[np.isfinite(e)]
+    if e.size == 0:
+        return {"median_ess": None, "degenerate_fraction": None}
+    return {
+        "median_ess": float(np.median(e)),
+        "degenerate_fraction": float(np.count_nonzero(e < DEGENERATE_ESS) / e.size),
+    }
+
+
+def is_degenerate(summary: Mapping[str, Any]) -> bool:
+    """Whether a run (or aggregate) summary has degenerate weights on most frames.
+
+    True when ``degenerate_fraction`` exceeds :data:`DEGENERATE_SHARE` and the run had
+    more than a handful of particles (with N <= 3 an ESS below 2 says nothing).
+    """
+    frac = summary.get("degenerate_fraction")
+    n = summary.get("n_particles") or 0
+    return frac is not None and frac > DEGENERATE_SHARE and n > 3
+
+
+def rank_key(summary: Mapping[str, Any] | None) -> tuple[float, float]:
+    """Sort key of the ranking (lower is better): mean tip error, then mean joint error.
+
+    A summary without either error sorts last.
+    """
+    s = summary or {}
+    tip, joint = s.get("mean_tip_error_px"), s.get("mean_joint_error_deg")
+    return (
+        math.inf if tip is None else float(tip),
+        math.inf if joint is None else float(joint),
+    )
+
+
 def _nanmean(a: np.ndarray) -> float | None:
     a = np.asarray(a, dtype=float)
     if a.size == 0 or not np.isfinite(a).any():
@@ -230,11 +333,14 @@ def summarise_run(
     hand_length_px: float,
     fraction: float = 0.1,
     run: int = 10,
+    ess: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The summary of one run (one method, one seed): the :data:`SUMMARY_KEYS`.
 
     ``mean_*`` are means over all frames (NaN frames skipped; ``None`` if there is no truth);
-    ``fps`` is frames per second of filtering (observation processing excluded).
+    ``fps`` is frames per second of filtering (observation processing excluded). Without any
+    fingertip truth, ``tracked_fraction``, ``lost_at_frame`` and ``on_track_fraction`` are
+    ``None``: nothing was measured.
 
     Parameters
     ----------
@@ -247,6 +353,9 @@ def summarise_run(
     hand_length_px, fraction, run
         The loss rule: ``run`` consecutive frames with a tip error above ``fraction`` of
         the hand length in pixels.
+    ess
+        ``(T,)`` effective sample sizes (for ``median_ess`` and ``degenerate_fraction``;
+        ``None`` leaves them ``None``).
 
     Returns
     -------
@@ -255,16 +364,35 @@ def summarise_run(
     """
     tip = np.asarray(tip_error, dtype=float)
     n = int(tip.shape[0])
-    lost = lost_at_frame(tip, loss_threshold_px(hand_length_px, fraction), run)
-    return {
-        "tracked_fraction": tracked_fraction(lost, n),
+    threshold = loss_threshold_px(hand_length_px, fraction)
+    measured = bool(np.isfinite(tip).any())
+    lost = lost_at_frame(tip, threshold, run) if measured else None
+    out = {
+        "tracked_fraction": tracked_fraction(lost, n) if measured else None,
         "lost_at_frame": lost,
         "mean_joint_error_deg": _nanmean(joint_error),
         "mean_tip_error_px": _nanmean(tip),
         "fps": float(n / seconds) if seconds > 0 else None,
         "n_particles": int(n_particles),
+        "on_track_fraction": on_track_fraction(tip, threshold),
+        "recovered_frames": recovered_frames(tip, threshold, lost) if measured else None,
         "n_frames": n,
     }
+    ess_keys = {"median_ess": None, "degenerate_fraction": None}
+    out.update(ess_summary(ess, n_particles) if ess is not None else ess_keys)
+    return out
+
+
+_AGGREGATED = (
+    "tracked_fraction",
+    "mean_joint_error_deg",
+    "mean_tip_error_px",
+    "fps",
+    "on_track_fraction",
+    "recovered_frames",
+    "degenerate_fraction",
+    "median_ess",
+)
 
 
 def aggregate_runs(
@@ -273,8 +401,9 @@ def aggregate_runs(
     """Aggregate per-seed summaries of one method.
 
     Means (and standard deviations, ``*_std``) over seeds of ``tracked_fraction``, the mean
-    errors and ``fps``; ``lost_at_frame`` is the mean over the seeds that lost track (``None``
-    when none did) and ``n_lost`` counts them.
+    errors, ``fps``, ``on_track_fraction``, ``recovered_frames``, ``degenerate_fraction`` and
+    ``median_ess``; ``lost_at_frame`` is the mean over the seeds that lost track (``None``
+    when none did), ``n_lost`` counts them and ``lost_frames`` lists them per run.
 
     Parameters
     ----------
@@ -296,13 +425,15 @@ def aggregate_runs(
     if not rows:
         raise ValueError("aggregate_runs needs at least one run")
     out: dict[str, Any] = {"n_seeds": len(rows)}
-    for key in ("tracked_fraction", "mean_joint_error_deg", "mean_tip_error_px", "fps"):
+    for key in _AGGREGATED:
         vals = [r[key] for r in rows if r.get(key) is not None and math.isfinite(r[key])]
         out[key] = float(np.mean(vals)) if vals else None
         out[f"{key}_std"] = float(np.std(vals)) if vals else None
     lost = [r["lost_at_frame"] for r in rows if r.get("lost_at_frame") is not None]
     out["lost_at_frame"] = float(np.mean(lost)) if lost else None
     out["n_lost"] = len(lost)
+    out["lost_frames"] = [r.get("lost_at_frame") for r in rows]
+    out["measured"] = any(r.get("tracked_fraction") is not None for r in rows)
     out["n_particles"] = rows[0]["n_particles"]
     out["n_frames"] = rows[0].get("n_frames")
     return out

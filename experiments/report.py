@@ -1,8 +1,10 @@
 """Summaries, tables and plots of runs and sweeps.
 
 ``summary.json`` holds, per method, the :data:`experiments.metrics.SUMMARY_KEYS` per seed and
-aggregated over seeds; ``report.md`` holds the table; plots show the fingertip error and the
-ESS per frame of every method, and (in sweeps over N) the tracked fraction against N.
+aggregated over seeds; ``report.md`` holds what happened (which methods held the track, which
+lost it and at which frame, whether they recovered, whether the weights degenerated), the
+ranking, the table; plots show the fingertip error and the ESS per frame of every method,
+and (in sweeps over N) the tracked fraction against N.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from experiments.io import atomic_path, atomic_write_text, write_json
-from experiments.metrics import aggregate_runs
+from experiments.metrics import DEGENERATE_ESS, aggregate_runs, is_degenerate, rank_key
 
 __all__ = [
     "method_summaries",
@@ -29,7 +31,20 @@ __all__ = [
     "write_sweep_report",
     "plot_tracked_vs_n",
     "rank_methods",
+    "ranked_methods",
+    "describe_outcomes",
+    "RANKING",
+    "WHY_PAGE",
 ]
+
+#: The one criterion that orders methods (and picks the "best" and "worst" overlays).
+RANKING = (
+    "methods are ranked by the mean fingertip error over all frames with truth, lower first "
+    "(the area under each curve of error_vs_frame.png), then by the mean joint-angle error"
+)
+
+#: Where the documentation explains why trackers lose the hand.
+WHY_PAGE = "the Results page of the documentation (docs/results.md, section 'Why')"
 
 
 def _fmt(v: Any, spec: str = ".2f", pct: bool = False) -> str:
@@ -76,15 +91,105 @@ def method_summaries(payloads: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
 
 
 def rank_methods(summaries: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    """Methods from best to worst: higher tracked fraction, then lower fingertip error."""
+    """Methods from best to worst by :data:`RANKING` (:func:`experiments.metrics.rank_key`).
 
-    def score(name: str) -> tuple[float, float]:
-        agg = summaries[name].get("aggregate") or {}
-        tf = agg.get("tracked_fraction")
-        err = agg.get("mean_tip_error_px")
-        return (-(tf if tf is not None else -1.0), err if err is not None else math.inf)
+    Methods without any error measured (no truth, or every run failed) come last, in their
+    given order.
+    """
+    return sorted(summaries, key=lambda name: rank_key(summaries[name].get("aggregate")))
 
-    return sorted(summaries, key=score)
+
+def ranked_methods(summaries: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """:func:`rank_methods` restricted to the methods with an error measured."""
+    unmeasured = (math.inf, math.inf)
+    return [m for m in rank_methods(summaries)
+            if rank_key(summaries[m].get("aggregate")) != unmeasured]  # fmt: skip
+
+
+def _frames_list(frames: Sequence[Any]) -> str:
+    return ", ".join(str(int(f)) for f in frames)
+
+
+def describe_outcomes(
+    summaries: Mapping[str, Mapping[str, Any]], sequence: Mapping[str, Any] | None = None
+) -> list[str]:
+    """Plain sentences saying what happened to each method, then an overall line.
+
+    Which methods held the track and which lost it (at which frame, in how many runs), how
+    many frames came back within the threshold after the loss, and whether the weights
+    degenerated (ESS below 2 on most frames: a greedy search).
+    """
+    seq = sequence or {}
+    thr = seq.get("threshold_px")
+    lines: list[str] = []
+    held, lost_at, unmeasured = [], {}, []
+    for name, m in summaries.items():
+        a = m.get("aggregate")
+        if a is None:
+            lines.append(f"`{name}` failed in every run (see below).")
+            continue
+        n_runs, T = a["n_seeds"], a.get("n_frames")
+        runs_txt = "" if n_runs == 1 else f" in {{k}} of {n_runs} runs"
+        if not a.get("measured"):
+            unmeasured.append(name)
+            what = (
+                "joint-angle error only"
+                if a.get("mean_joint_error_deg") is not None
+                else ("no error")
+            )
+            lines.append(
+                f"`{name}`: no fingertip ground truth, so tracking was not measured ({what})."
+            )
+        elif a["n_lost"] == 0:
+            held.append(name)
+            on = a.get("on_track_fraction")
+            lines.append(
+                f"`{name}` held the track on all {T} frames" + runs_txt.format(k=n_runs)
+                + (f" (fingertip error within {thr:.1f} px on {100 * on:.0f} % of frames)."
+                   if on is not None and thr is not None else ".")
+            )  # fmt: skip
+        else:
+            frames = [f for f in a.get("lost_frames") or [] if f is not None]
+            lost_at[name] = min(frames) if frames else a.get("lost_at_frame")
+            rec = a.get("recovered_frames")
+            where = (
+                f"frame {_frames_list(frames)}"
+                if len(frames) == 1
+                else (f"frames {_frames_list(frames)}")
+            )
+            text = f"`{name}` lost the track at {where} of {T}" + runs_txt.format(k=a["n_lost"])
+            if rec is not None:
+                text += (
+                    f"; afterwards {rec:.0f} frames came back within the threshold"
+                    if rec >= 0.5
+                    else "; it did not recover"
+                ) + (" (mean over runs)" if n_runs > 1 and rec >= 0.5 else "")
+            lines.append(text + ".")
+        if is_degenerate(a):
+            lines.append(
+                f"`{name}`: ESS below {DEGENERATE_ESS:g} on "
+                f"{100 * a['degenerate_fraction']:.0f} % of frames (median ESS "
+                f"{_fmt(a.get('median_ess'), '.1f')} of N = {a['n_particles']}): the filter has "
+                "degenerated to a greedy search around one hypothesis."
+            )
+    measured = [n for n in summaries if n not in unmeasured and summaries[n].get("aggregate")]
+    if measured:
+        if not held:
+            last = max(lost_at.values()) if lost_at else None
+            lines.append(
+                "**Every method lost the track**"
+                + (f" (all by frame {int(last)})." if last is not None else ".")
+                + f" Why this happens is explained on {WHY_PAGE}."
+            )
+        elif lost_at:
+            lost_txt = ", ".join(f"{n} (frame {int(f)})" for n, f in lost_at.items())
+            lines.append(
+                f"**Held the track:** {', '.join(held)}. **Lost it:** {lost_txt}. "
+                f"Why trackers lose the hand: {WHY_PAGE}."
+            )
+        else:
+            lines.append(f"**Every method held the track:** {', '.join(held)}.")
+    return lines
 
 
 _COLUMNS = (
@@ -93,8 +198,10 @@ _COLUMNS = (
     ("N", "N"),
     ("tracked", "tracked"),
     ("lost", "lost at frame"),
+    ("on", "on track"),
     ("joint", "joint err (deg)"),
     ("tip", "tip err (px)"),
+    ("ess", "median ESS"),
     ("fps", "fps"),
     ("seeds", "runs (lost)"),
 )
@@ -103,7 +210,11 @@ _COLUMNS = (
 def format_table(
     summaries: Mapping[str, Mapping[str, Any]], extra: Mapping[str, Mapping[str, Any]] | None = None
 ) -> str:
-    """A Markdown table of aggregated method summaries (mean +- std over seeds)."""
+    """A Markdown table of aggregated method summaries (mean +- std over seeds).
+
+    ``tracked`` is the fraction of frames before the loss, ``on track`` the fraction of
+    frames within the threshold (after a loss too); both are ``-`` without truth.
+    """
     header = "| " + " | ".join(h for _, h in _COLUMNS) + " |"
     rule = "|" + "|".join("---" for _ in _COLUMNS) + "|"
     lines = [header, rule]
@@ -131,8 +242,10 @@ def format_table(
             str(a.get("n_particles")),
             tracked_txt,
             _fmt(a.get("lost_at_frame"), ".0f"),
+            _fmt(a.get("on_track_fraction"), pct=True),
             pm("mean_joint_error_deg"),
             pm("mean_tip_error_px"),
+            _fmt(a.get("median_ess"), ".1f") + (" (degenerate)" if is_degenerate(a) else ""),
             pm("fps", ".1f"),
             f"{a['n_seeds']} ({a['n_lost']})",
         ]
@@ -150,7 +263,8 @@ def plot_per_frame(
 ) -> list[Path]:
     """Fingertip error, joint error and ESS/N per frame, one line per method (mean over seeds).
 
-    Returns the written PNG paths.
+    A plot with nothing to show (no truth: no error) is not written. Returns the written PNG
+    paths.
     """
     import matplotlib
 
@@ -165,12 +279,19 @@ def plot_per_frame(
             series[p["method"]][k].append(np.asarray(p["arrays"][k], dtype=float))
     written = []
     specs = (
-        ("tip_error", "fingertip error (px)", "error_vs_frame.png"),
-        ("joint_error", "joint-angle error (deg, RMS)", "joint_error_vs_frame.png"),
-        ("ess_fraction", "ESS / N", "ess_per_frame.png"),
-    )
-    for key, ylabel, fname in specs:
+        ("tip_error", "fingertip error (px)", "error_vs_frame.png",
+         "Fingertip error per frame (mean over runs; lower is better)"),
+        ("joint_error", "joint-angle error (deg, RMS)", "joint_error_vs_frame.png",
+         "Joint-angle error per frame (RMS over joints, mean over runs)"),
+        ("ess_fraction", "ESS / N", "ess_per_frame.png",
+         "Effective sample size per frame, as a fraction of N (1/N: one particle)"),
+    )  # fmt: skip
+    for key, ylabel, fname, title in specs:
+        has_data = any(np.isfinite(np.concatenate(d[key])).any() for d in series.values() if d[key])
+        if not has_data:
+            continue
         fig, ax = plt.subplots(figsize=(8, 3.6))
+        ax.set_title(title, fontsize=10)
         for method, d in series.items():
             runs = d[key]
             n = min(len(r) for r in runs)
@@ -203,8 +324,13 @@ def write_run_report(
     config_info: Mapping[str, Any],
     plots: bool = True,
     notes: Sequence[str] = (),
+    overlays: Mapping[str, str] | None = None,
 ) -> tuple[dict[str, Any], str]:
     """Write ``summary.json`` and ``report.md`` (and the per-frame plots) of a run.
+
+    ``overlays`` maps the GIF files written in ``out_dir`` to their captions. The summary
+    holds ``outcome`` (the sentences of :func:`describe_outcomes`) and ``ranking`` (the
+    methods best first, by :data:`RANKING`).
 
     Returns
     -------
@@ -213,7 +339,10 @@ def write_run_report(
     """
     summaries = method_summaries(payloads)
     seq = next((p.get("sequence") for p in payloads if p.get("status") == "ok"), None) or {}
-    summary = {**config_info, "sequence": seq, "methods": summaries}
+    outcome = describe_outcomes(summaries, seq)
+    ranked = ranked_methods(summaries)
+    summary = {**config_info, "sequence": seq, "methods": summaries, "outcome": outcome,
+               "ranking": ranked, "ranking_criterion": RANKING}  # fmt: skip
     write_json(out_dir / "summary.json", summary)
     table = format_table(summaries)
     images = []
@@ -231,15 +360,29 @@ def write_run_report(
             f"{_fmt(seq.get('hand_length_px'), '.0f')} px).",
             "",
         ]
+    if seq.get("n_clipped"):
+        notes = [
+            f"{seq['n_clipped']} joint angles of the input were outside the joint limits and "
+            "were clipped (sequence.clip_to_limits)", *notes
+        ]  # fmt: skip
+    notes = [*(seq.get("notes") or []), *notes]
+    lines += ["## What happened", ""]
+    lines += [f"- {o}" for o in outcome] + [""]
+    if len(ranked) > 1:
+        errs = ", ".join(
+            f"{m} ({_fmt(summaries[m]['aggregate'].get('mean_tip_error_px'), '.1f')} px)"
+            for m in ranked
+        )
+        lines += [f"Ranking, best first: {errs}; {RANKING}.", ""]
     lines += [table, ""]
     lines += [f"- {n}" for n in notes]
     if notes:
         lines.append("")
     for img in images:
         lines.append(f"![{img.stem}]({img.name})")
-    for gif in sorted(out_dir.glob("overlay_*.gif")):
-        lines.append(f"![{gif.stem}]({gif.name})")
     lines.append("")
+    for gif, caption in (overlays or {}).items():
+        lines += [f"{caption}", "", f"![{Path(gif).stem}]({Path(gif).name})", ""]
     lines.append("Reproduce: `handsmc run config.yaml` in this folder.")
     atomic_write_text(out_dir / "report.md", "\n".join(lines) + "\n")
     return summary, table
@@ -265,6 +408,7 @@ def plot_tracked_vs_n(rows: Sequence[Mapping[str, Any]], path: Path) -> Path | N
         std = [np.std(d[n]) for n in ns]
         ax.errorbar(ns, mean, yerr=std, marker="o", capsize=3, label=method)
     ax.set_xscale("log")
+    ax.set_title("Tracked fraction against N (mean and std over runs)", fontsize=10)
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("number of particles N")
     ax.set_ylabel("tracked fraction")

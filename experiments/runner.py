@@ -64,6 +64,15 @@ class RunResult:
     log_evidence_increments: np.ndarray  # (T,)
     summary: dict[str, Any]
     timing: dict[str, float]
+    #: (T, J) the posterior's weighted standard deviation of each joint angle, degrees
+    estimate_std: np.ndarray | None = None
+
+    def trajectory_columns(self) -> dict[str, np.ndarray]:
+        """The estimated joint angles as a trajectory CSV's columns (joint names, degrees).
+
+        The file reads back as ``sequence.source: trajectory`` and with ``handsmc render``.
+        """
+        return {name: self.estimate_angles[:, i] for i, name in enumerate(self.joint_names)}
 
     def frames_columns(self) -> dict[str, np.ndarray]:
         """The columns of ``frames.csv``."""
@@ -80,6 +89,9 @@ class RunResult:
             cols[f"est_{lab}"] = self.estimate_pose[:, i]
         for i, name in enumerate(self.joint_names):
             cols[f"est_{name}"] = self.estimate_angles[:, i]
+        if self.estimate_std is not None:
+            for i, name in enumerate(self.joint_names):
+                cols[f"std_{name}"] = self.estimate_std[:, i]
         return cols
 
     def to_payload(self) -> dict[str, Any]:
@@ -92,6 +104,7 @@ class RunResult:
             "summary": self.summary,
             "log_evidence": float(np.sum(self.log_evidence_increments)),
             "frames_csv": format_csv(self.frames_columns()),
+            "trajectory_csv": format_csv(self.trajectory_columns()),
             "arrays": {
                 "tip_error": self.tip_error,
                 "joint_error": self.joint_error,
@@ -263,6 +276,8 @@ def run_single(
 
     T = sequence.n_frames
     means = np.empty((T, space.dim))
+    n_joints = len(model.joint_names)
+    spread = np.empty((T, n_joints))
     ess = np.empty(T)
     resampled = np.zeros(T, dtype=bool)
     dlogz = np.empty(T)
@@ -278,6 +293,7 @@ def run_single(
                 p.set_center(means[t - 1] if t > 0 else None)
             step = pf.step(sequence.observations[t])
             means[t] = pf.particles.mean
+            spread[t] = _joint_spread(space, pf.particles, n_joints)
             ess[t] = step.ess
             resampled[t] = bool(step.resampled)
             dlogz[t] = step.log_evidence_increment
@@ -303,8 +319,9 @@ def run_single(
     hl_px = hand_length * sequence.scale
     m = config.metrics
     summary = summarise_run(
-        joint_err, tip_err, t_filter, method.n_particles, hl_px, m.lost_fraction, m.lost_run
-    )
+        joint_err, tip_err, t_filter, method.n_particles, hl_px, m.lost_fraction, m.lost_run,
+        ess=ess,
+    )  # fmt: skip
     seq_info = {
         "name": sequence.name,
         "source": config.sequence.source,
@@ -313,6 +330,10 @@ def run_single(
         "threshold_px": loss_threshold_px(hl_px, m.lost_fraction),
         "lost_fraction": m.lost_fraction,
         "lost_run": m.lost_run,
+        "has_truth": sequence.truth_angles is not None,
+        "has_tip_truth": sequence.truth_pose is not None,
+        "n_clipped": int(getattr(sequence, "n_clipped", 0)),
+        "notes": list(getattr(sequence, "notes", ())),
     }
     return RunResult(
         method=method.name,
@@ -332,4 +353,19 @@ def run_single(
         log_evidence_increments=dlogz,
         summary=summary,
         timing={"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0},
+        estimate_std=spread,
     )
+
+
+def _joint_spread(space: Any, particles: Any, n_joints: int) -> np.ndarray:
+    """``(J,)`` weighted standard deviation of the particles' joint angles (degrees).
+
+    In the joint space that is the square root of the diagonal of the weighted covariance;
+    in the configuration space the (affine) PCA map pushes the covariance to joint angles
+    (``P C P^T``), computed here by mapping the centred particles.
+    """
+    w = particles.weights
+    angles, _ = space.to_render(particles.states)
+    angles = np.asarray(angles, dtype=float)[:, :n_joints]
+    centred = angles - w @ angles
+    return np.sqrt(np.maximum(w @ (centred * centred), 0.0))

@@ -24,7 +24,7 @@ Whatever the source, the tracker only sees what the observation pipeline
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +38,8 @@ __all__ = [
     "Sequence",
     "build_object",
     "read_trajectory",
+    "check_limits",
+    "check_sequence",
     "drift_path",
     "read_frames",
     "load_sequence",
@@ -67,6 +69,11 @@ class Sequence:
         The state of the first frame that the trackers start from.
     image_shape
         ``(H, W)``.
+    n_clipped
+        Joint angles of the input trajectory clipped to the joint limits
+        (``sequence.clip_to_limits``), 0 otherwise.
+    notes
+        Things about the input a report should say (fewer frames than asked for, ...).
     """
 
     name: str
@@ -77,6 +84,8 @@ class Sequence:
     initial_angles: np.ndarray
     initial_pose: np.ndarray
     image_shape: tuple[int, int]
+    n_clipped: int = 0
+    notes: list[str] = field(default_factory=list)
 
     @property
     def n_frames(self) -> int:
@@ -134,8 +143,13 @@ def read_trajectory(path: str | Path, joint_names: tuple[str, ...]) -> np.ndarra
     p = resolve_package_path(str(path)) if str(path).startswith("package://") else Path(path)
     try:
         with open(p, newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
-    except (OSError, UnicodeDecodeError) as err:
+            reader = csv.reader(fh)
+            rows, lines = [], []
+            for r in reader:
+                if any(c.strip() for c in r):
+                    rows.append(r)
+                    lines.append(reader.line_num)
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SequenceError(f"trajectory {p}: cannot read ({err})") from None
     if not rows:
         raise SequenceError(f"trajectory {p}: empty file; expected a header of joint names")
@@ -153,21 +167,74 @@ def read_trajectory(path: str | Path, joint_names: tuple[str, ...]) -> np.ndarra
     order = [header.index(n) for n in joint_names]
     out = np.empty((len(rows) - 1, len(joint_names)))
     for i, row in enumerate(rows[1:]):
+        line = lines[i + 1]
         if len(row) != len(header):
             raise SequenceError(
-                f"trajectory {p}, line {i + 2}: {len(row)} fields, header has {len(header)}"
+                f"trajectory {p}, line {line}: {len(row)} fields, header has {len(header)}"
             )
         try:
             out[i] = [float(row[c]) for c in order]
         except ValueError:
             bad = next(header[c] for c in order if not _is_float(row[c]))
             raise SequenceError(
-                f"trajectory {p}, line {i + 2}, column {bad!r}: "
+                f"trajectory {p}, line {line}, column {bad!r}: "
                 f"{row[header.index(bad)]!r} is not a number"
             ) from None
-    if not np.all(np.isfinite(out)):
-        raise SequenceError(f"trajectory {p}: non-finite joint angles")
+        if not np.all(np.isfinite(out[i])):
+            j = int(np.flatnonzero(~np.isfinite(out[i]))[0])
+            raise SequenceError(
+                f"trajectory {p}, line {line}, column {joint_names[j]!r}: "
+                f"{row[order[j]].strip()!r} is not a finite angle"
+            )
     return out
+
+
+def check_limits(
+    angles: np.ndarray,
+    joint_names: tuple[str, ...],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    source: str,
+    clip: bool = False,
+) -> tuple[np.ndarray, int]:
+    """Reject (or, with ``clip``, clip and count) angles outside the joint limits.
+
+    Parameters
+    ----------
+    angles
+        ``(T, J)`` degrees, in ``joint_names`` order.
+    lower, upper
+        ``(J,)`` limits in degrees (``ArticulatedModel.lower``/``upper``).
+    source
+        What the angles came from, for the message (``"trajectory motion.csv"``).
+    clip
+        Clip instead of raising.
+
+    Returns
+    -------
+    (angles, n_clipped)
+        The (clipped) angles and how many values were outside.
+
+    Raises
+    ------
+    SequenceError
+        Naming the first joint and frame outside, its value and limits, and how many
+        values are outside in all, when ``clip`` is false.
+    """
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    bad = (angles < lo) | (angles > hi)
+    n_bad = int(np.count_nonzero(bad))
+    if n_bad == 0:
+        return angles, 0
+    if clip:
+        return np.clip(angles, lo, hi), n_bad
+    t, j = (int(v) for v in np.argwhere(bad)[0])
+    raise SequenceError(
+        f"{source}: joint {joint_names[j]!r} at frame {t} is {angles[t, j]:g} deg, outside its "
+        f"limits [{lo[j]:g}, {hi[j]:g}] ({n_bad} values outside in all); fix the file or set "
+        "sequence.clip_to_limits: true to clip them (the report counts them)"
+    )
 
 
 def _is_float(text: str) -> bool:
@@ -247,9 +314,15 @@ def read_frames(path: str | Path) -> np.ndarray:
     return np.stack(out)
 
 
-def _select(n_total: int, seq: SequenceConfig) -> np.ndarray:
+def _select(n_total: int, seq: SequenceConfig, notes: list[str] | None = None) -> np.ndarray:
     idx = np.arange(seq.start_frame, n_total, seq.stride)
     if seq.n_frames is not None:
+        if notes is not None and idx.size < seq.n_frames and seq.source != "synthetic":
+            notes.append(
+                f"sequence.n_frames asks for {seq.n_frames} frames but {seq.path} has "
+                f"{n_total} (start_frame {seq.start_frame}, stride {seq.stride}): "
+                f"{idx.size} frames were tracked"
+            )
         idx = idx[: seq.n_frames]
     if idx.size == 0:
         raise SequenceError(
@@ -296,6 +369,86 @@ def _synthetic_angles(config: ExperimentConfig, joint_names: tuple[str, ...]) ->
     return np.asarray(motion.angles, dtype=float)
 
 
+def _limited(
+    angles: np.ndarray, model: Any, source: str, seq: SequenceConfig
+) -> tuple[np.ndarray, int]:
+    return check_limits(
+        angles, tuple(model.joint_names), model.lower, model.upper, source, seq.clip_to_limits
+    )
+
+
+def _trajectory_inputs(
+    config: ExperimentConfig, model: Any
+) -> tuple[np.ndarray, str, int, list[str]]:
+    """The selected joint angles of a synthetic or trajectory sequence, its name, clips, notes."""
+    seq = config.sequence
+    names = tuple(model.joint_names)
+    notes: list[str] = []
+    n_clipped = 0
+    if seq.source == "trajectory":
+        angles = read_trajectory(str(seq.path), names)
+        angles, n_clipped = _limited(angles, model, f"trajectory {seq.path}", seq)
+        name = Path(str(seq.path)).stem
+    else:
+        angles = _synthetic_angles(config, names)
+        name = f"synthetic-{seq.seed}"
+    idx = _select(angles.shape[0], seq, notes)
+    return angles[idx], name, n_clipped, notes
+
+
+def _frames_inputs(
+    config: ExperimentConfig, model: Any
+) -> tuple[np.ndarray, np.ndarray | None, int, list[str]]:
+    """The selected images of a frames sequence, the truth (or None), clips, notes."""
+    seq = config.sequence
+    notes: list[str] = []
+    images = read_frames(str(seq.path))
+    idx = _select(len(images), seq, notes)
+    images = images[idx]
+    truth = None
+    n_clipped = 0
+    if seq.truth_path is not None:
+        truth_all = read_trajectory(seq.truth_path, tuple(model.joint_names))
+        if truth_all.shape[0] < idx.max() + 1:
+            raise SequenceError(
+                f"sequence.truth_path {seq.truth_path}: {truth_all.shape[0]} rows, the "
+                f"frames need {idx.max() + 1}"
+            )
+        truth, n_clipped = _limited(truth_all[idx], model, f"truth {seq.truth_path}", seq)
+    return images, truth, n_clipped, notes
+
+
+def check_sequence(config: ExperimentConfig) -> str:
+    """Check that the sequence's files exist and parse, without rendering or tracking.
+
+    A trajectory (or truth) CSV is read and checked against the joint limits, a frames
+    folder or video is read, a synthetic sequence's generator parameters are tried.
+
+    Returns
+    -------
+    str
+        A one-line description (``"trajectory s6_harness_tied_t1: 300 frames"``).
+
+    Raises
+    ------
+    SequenceError
+        As :func:`load_sequence` would, before any output is written.
+    """
+    _, model, _ = build_object(config.object)
+    seq = config.sequence
+    if seq.source == "frames":
+        images, truth, n_clipped, notes = _frames_inputs(config, model)
+        what = f"frames {seq.path}: {len(images)} frames" + (
+            ", with truth" if truth is not None else ", no truth"
+        )
+    else:
+        angles, name, n_clipped, notes = _trajectory_inputs(config, model)
+        what = f"{seq.source} {name}: {angles.shape[0]} frames"
+    if n_clipped:
+        what += f", {n_clipped} joint angles clipped to the limits"
+    return "; ".join([what, *notes])
+
+
 def load_sequence(config: ExperimentConfig) -> Sequence:
     """Build the sequence of ``config``: frames, observations and ground truth.
 
@@ -312,18 +465,7 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
     names = tuple(model.joint_names)
     pipeline = ObservationPipeline(**seq.observation)
     if seq.source == "frames":
-        images = read_frames(str(seq.path))
-        idx = _select(len(images), seq)
-        images = images[idx]
-        truth = None
-        if seq.truth_path is not None:
-            truth_all = read_trajectory(seq.truth_path, names)
-            if truth_all.shape[0] < idx.max() + 1:
-                raise SequenceError(
-                    f"sequence.truth_path {seq.truth_path}: {truth_all.shape[0]} rows, the "
-                    f"frames need {idx.max() + 1}"
-                )
-            truth = truth_all[idx]
+        images, truth, n_clipped, notes = _frames_inputs(config, model)
         assert seq.initial_pose is not None
         init_angles = _initial_angles(seq, names)
         init_pose = np.asarray(seq.initial_pose.translation, dtype=float)
@@ -332,22 +474,15 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
         # real frames: the true translation is unknown, so only the joint error is measured
         return Sequence(
             name, images, observations, truth, None, init_angles, init_pose,
-            tuple(images.shape[1:3]),
+            tuple(images.shape[1:3]), n_clipped, notes,
         )  # fmt: skip
-    if seq.source == "trajectory":
-        angles = read_trajectory(str(seq.path), names)
-        name = Path(str(seq.path)).stem
-    else:
-        angles = _synthetic_angles(config, names)
-        name = f"synthetic-{seq.seed}"
-    idx = _select(angles.shape[0], seq)
-    angles = angles[idx]
+    angles, name, n_clipped, notes = _trajectory_inputs(config, model)
     r = seq.render
     start = r.start if r.start is not None else (r.width / 2.0, r.height / 2.0)
-    poses = drift_path(len(idx), start, r.drift_px, r.max_offset_px, r.seed)
+    poses = drift_path(angles.shape[0], start, r.drift_px, r.max_offset_px, r.seed)
     images = render_sequence(config.object, spec, angles, poses, r)
     observations = [pipeline.process(im) for im in images]
     return Sequence(
         name, images, observations, angles, poses, angles[0].copy(), poses[0].copy(),
-        (r.height, r.width),
+        (r.height, r.width), n_clipped, notes,
     )  # fmt: skip

@@ -10,9 +10,17 @@ Layout of a sweep folder::
     OUT/sweep.yaml                 the base config and the grid
     OUT/runs/<key>/config.yaml     the run's resolved config (reproduces it alone)
     OUT/runs/<key>/frames.csv      per-frame metrics and estimate
+    OUT/runs/<key>/trajectory.csv  the estimated joint angles (a trajectory CSV)
     OUT/runs/<key>/result.json     written last: its presence marks the run finished
     OUT/runs/<key>/error.json      a failed run's error and traceback (retried on resume)
     OUT/results.csv, OUT/summary.json, OUT/report.md
+
+A ``result.json`` that cannot be read (a sweep killed while a disk was full, a file
+truncated by hand) is reported with a warning and its run is run again.
+
+Every run executes with the BLAS libraries limited to one thread (:func:`single_blas_thread`):
+the Dask nanny starts its workers that way, and a multi-threaded BLAS may sum in another
+order, so the local executors do the same and all executors give the same bits.
 
 Grid keys are dotted config paths (``sequence.path``, ``methods.manifold_is.proposal.params.
 sigma_s``) or the shorthands ``n_particles`` (every method), ``seed``/``seeds`` and
@@ -21,9 +29,11 @@ sigma_s``) or the shorthands ``n_particles`` (every method), ``seed``/``seeds`` 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +62,7 @@ __all__ = [
     "run_specs",
     "run_sweep",
     "load_finished",
+    "single_blas_thread",
     "EXECUTORS",
 ]
 
@@ -193,6 +204,18 @@ def expand_runs(
     return specs
 
 
+def single_blas_thread() -> contextlib.AbstractContextManager:
+    """A context limiting the BLAS/OpenMP thread pools to one thread (threadpoolctl).
+
+    Without ``threadpoolctl`` installed this does nothing.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - a declared dependency
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
 def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dict[str, Any]:
     """Run one spec and return its payload; never raises for a failing run.
 
@@ -200,7 +223,8 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dic
     ``summary``, ``frames_csv`` (text), ``arrays`` and ``timing``, or ``error`` and
     ``traceback``. Nothing is written here: the caller writes (possibly on another machine).
     ``progress`` shows a bar in this process; ``queue`` (a multiprocessing queue) instead
-    receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars.
+    receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars. The run
+    executes with one BLAS thread (:func:`single_blas_thread`), in every executor.
     """
     from experiments.runner import run_single
 
@@ -216,7 +240,8 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dic
 
     try:
         cfg = config_from_dict(spec.config, f"run {spec.key}")
-        result = run_single(cfg, progress=spec.label() if progress else None, on_frame=on_frame)
+        with single_blas_thread():
+            result = run_single(cfg, progress=spec.label() if progress else None, on_frame=on_frame)
     except Exception as exc:  # recorded, the sweep goes on
         return {
             **head,
@@ -233,12 +258,25 @@ def _run_dir(out_dir: Path, key: str) -> Path:
 
 
 def load_finished(out_dir: str | Path) -> dict[str, dict[str, Any]]:
-    """Payload summaries (result.json) of the finished runs in a sweep folder, by key."""
+    """Payload summaries (result.json) of the finished runs in a sweep folder, by key.
+
+    A ``result.json`` that is not valid JSON, or not a finished run's record, is left out
+    with a warning naming it (the sweep runs that run again and overwrites it).
+    """
     runs = Path(out_dir) / "runs"
     out = {}
     if runs.is_dir():
         for p in sorted(runs.glob("*/result.json")):
-            out[p.parent.name] = read_json(p)
+            try:
+                record = read_json(p)
+                if not isinstance(record, dict) or record.get("status") != "ok":
+                    raise ValueError(f"{p}: not a finished run's record")
+                if not isinstance(record.get("summary"), dict):
+                    raise ValueError(f"{p}: no summary")
+            except (OSError, UnicodeDecodeError, ValueError) as err:
+                warnings.warn(f"sweep: {err}; running that run again", stacklevel=2)
+                continue
+            out[p.parent.name] = record
     return out
 
 
@@ -250,7 +288,11 @@ def write_run(out_dir: Path, spec: RunSpec, payload: Mapping[str, Any]) -> None:
     )
     if payload.get("status") == "ok":
         atomic_write_text(d / "frames.csv", payload["frames_csv"])
-        record = {k: v for k, v in payload.items() if k not in ("frames_csv", "arrays")}
+        if "trajectory_csv" in payload:
+            atomic_write_text(d / "trajectory.csv", payload["trajectory_csv"])
+        record = {
+            k: v for k, v in payload.items() if k not in ("frames_csv", "trajectory_csv", "arrays")
+        }
         write_json(d / "result.json", record)
         if (d / "error.json").exists():
             (d / "error.json").unlink()

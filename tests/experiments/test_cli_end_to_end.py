@@ -66,20 +66,18 @@ def test_methods_subset_and_trajectory_override(tiny_dir, tmp_path, capsys, monk
     assert summary["sequence"]["name"] == other.stem and list(summary["methods"]) == ["man"]
 
 
-def test_wrong_trajectory_header_is_a_clear_cli_error(tiny_dir, tmp_path, capsys):
+def test_unreadable_sequence_fails_once_before_any_folder_is_written(tiny_dir, tmp_path, capsys):
     bad = write_trajectory(tmp_path / "bad.csv", columns=("index_mcp_typo", *JOINT_NAMES[1:]))
     code = main([
         "run", str(tiny_dir / "tiny.yaml"), "--out", str(tmp_path / "o"), "--quiet",
-        "--set", f"sequence.path={bad}", "--methods", "cond",
+        "--set", f"sequence.path={bad}",
     ])  # fmt: skip
-    err = capsys.readouterr()
-    assert code == 1  # the run failed and was reported, the command did not crash
-    assert "thumb_cmc_rot" in err.out + err.err
-    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
-    msg = summary["methods"]["cond"]["failed"]["0"]
-    assert str(bad) in msg and "missing columns: ['thumb_cmc_rot']" in msg
-    assert "unknown columns: ['index_mcp_typo']" in msg
-    assert "SequenceError" in (tmp_path / "o" / "cond" / "error_seed0.txt").read_text()
+    err = capsys.readouterr().err
+    assert code == 2
+    assert not (tmp_path / "o").exists()  # nothing half-written
+    assert err.count("error:") == 1 and "Traceback" not in err  # once, not per method/seed
+    assert str(bad) in err and "missing columns: ['thumb_cmc_rot']" in err
+    assert "unknown columns: ['index_mcp_typo']" in err
 
 
 def test_config_errors_exit_2_with_message(tiny_dir, capsys):
