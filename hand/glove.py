@@ -11,10 +11,17 @@ radians with flexion negative. Columns 0-19 are the finger joints::
 Conversion to :data:`hand.joints.JOINT_NAMES` (degrees, flexion positive):
 
 * MCP, PIP, DIP, thumb MCP and IP: negated (the glove's flexion is negative).
-* Thumb rotation ``T_Rot``: negated. The glove's value falls as the thumb rotates across the
-  palm together with finger flexion (correlation with the finger MCPs is positive in the
-  glove's signs), so after negation ``thumb_cmc_rot`` is positive towards opposition; the
-  recordings then span about -4..125 deg (1st-99th percentile), inside the joint limits.
+* Thumb rotation ``T_Rot``: negated, then calibrated (:data:`GLOVE_CALIBRATION`). The
+  glove's value falls as the thumb rotates across the palm together with finger flexion
+  (correlation with the finger MCPs is positive in the glove's signs), so after negation it
+  is positive towards opposition. Negated but uncalibrated it reads 8.5 deg (median) with
+  the hand at rest, 84 deg at the peak of a grasp and -9..131 deg (1st-99th percentile of the
+  training frames): taken as the cardboard thumb's CMC rotation, whose 0 is the open hand's
+  thumb and which reaches the ulnar border of the palm at about 68 deg, that puts the
+  thumb tip past the little finger in 68 % of the training frames and below the wrist in 8 %.
+  The calibration ``thumb_cmc_rot = 0.55 * (-T_Rot - 8.5 deg)`` maps the rest reading to the
+  model's rest (0) and the 99th percentile to the ulnar border (67.5 deg, with the thumb's
+  median MCP and IP); derivation and before / after numbers: docs/hand_model.md.
 * Abduction (``*_ABD``): sign kept. The glove's abduction shares one axis for all digits: in
   the data, opening the hand (MCP extension) raises ``I_ABD`` and lowers ``R_ABD`` and
   ``L_ABD`` (correlations +0.64, -0.64, -0.57), i.e. the fingers spread with the index moving
@@ -45,6 +52,7 @@ from hand.trajectory import GloveDataError, JointTrajectory, write_trajectory_cs
 __all__ = [
     "GLOVE_COLUMNS",
     "GLOVE_TO_JOINT",
+    "GLOVE_CALIBRATION",
     "R2G_OBJECTS",
     "TRAIN_SUBJECTS",
     "TEST_SUBJECTS",
@@ -83,6 +91,17 @@ GLOVE_TO_JOINT: dict[str, tuple[str, float]] = {
     },
 }
 
+#: Joint -> (offset, gain) of the affine calibration applied after the sign and the conversion
+#: to degrees: ``joint = gain * (sign * degrees(glove) - offset)``; joints not listed are
+#: uncalibrated (offset 0, gain 1). The thumb's CMC rotation: offset = the median reading of
+#: the first frame of the 100 training trials (hand at rest before the reach) -> the model's
+#: rest 0; gain = 67.5 / (131.3 - 8.5), mapping the training frames' 99th percentile onto the
+#: CMC rotation at which the model's thumb tip (median MCP and IP) reaches the ulnar border of
+#: the palm.
+GLOVE_CALIBRATION: dict[str, tuple[float, float]] = {
+    "thumb_cmc_rot": (8.5, 0.55),
+}
+
 #: Objects of the reach-to-grasp recordings, in the files' column order.
 R2G_OBJECTS: tuple[str, ...] = (
     "scissors", "zip_tie", "screwdriver", "harness_tied", "harness_untied",
@@ -101,6 +120,8 @@ _SUBDIR = "west_hogan_cyberglove"
 
 _GLOVE_IDX = np.array([GLOVE_COLUMNS.index(GLOVE_TO_JOINT[n][0]) for n in JOINT_NAMES])
 _GLOVE_SIGN = np.array([GLOVE_TO_JOINT[n][1] for n in JOINT_NAMES])
+_GLOVE_OFFSET = np.array([GLOVE_CALIBRATION.get(n, (0.0, 1.0))[0] for n in JOINT_NAMES])
+_GLOVE_GAIN = np.array([GLOVE_CALIBRATION.get(n, (0.0, 1.0))[1] for n in JOINT_NAMES])
 
 
 @dataclass(frozen=True)
@@ -162,7 +183,9 @@ def _check_glove_values(values: np.ndarray, source: str) -> None:
             )
 
 
-def glove_to_joint_angles(glove: np.ndarray, *, source: str = "glove data") -> np.ndarray:
+def glove_to_joint_angles(
+    glove: np.ndarray, *, source: str = "glove data", calibrate: bool = True
+) -> np.ndarray:
     """Convert CyberGlove rows (radians, flexion negative) to the project's 20 joints.
 
     Parameters
@@ -171,6 +194,9 @@ def glove_to_joint_angles(glove: np.ndarray, *, source: str = "glove data") -> n
         ``(n, >=20)`` glove values in radians (columns 0-19 used).
     source
         Name used in error messages (the file).
+    calibrate
+        Apply :data:`GLOVE_CALIBRATION` (default). ``False`` gives the sign-and-units
+        conversion alone, the mapping used before the thumb was calibrated.
 
     Returns
     -------
@@ -183,10 +209,16 @@ def glove_to_joint_angles(glove: np.ndarray, *, source: str = "glove data") -> n
     >>> row = np.zeros((1, 23)); row[0, 4] = -np.pi / 2     # I_MCP flexed 90 deg
     >>> float(glove_to_joint_angles(row)[0, JOINT_NAMES.index("index_mcp")])
     90.0
+    >>> row[0, 0] = -np.radians(108.5)                       # T_Rot, well across the palm
+    >>> round(float(glove_to_joint_angles(row)[0, JOINT_NAMES.index("thumb_cmc_rot")]), 6)
+    55.0
     """
     glove = np.asarray(glove, dtype=float)
     _check_glove_values(glove, source)
-    return np.degrees(glove[:, _GLOVE_IDX]) * _GLOVE_SIGN
+    angles = np.degrees(glove[:, _GLOVE_IDX]) * _GLOVE_SIGN
+    if calibrate:
+        angles = _GLOVE_GAIN * (angles - _GLOVE_OFFSET)
+    return angles
 
 
 def resolve_glove_dir(path: str | Path | None = None) -> Path:

@@ -14,7 +14,7 @@ sequence:
   initial_pose:
     translation: [160.0, 120.0] # [tx, ty] pixels: where the model origin (mid-palm) is
     joint_angles:               # degrees; joints left out are 0
-      thumb_cmc_rot: 21.1
+      thumb_cmc_rot: 6.9
       thumb_cmc_abd: -5.6
       thumb_mcp: 27.3
       thumb_ip: -3.8

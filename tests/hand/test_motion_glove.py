@@ -63,7 +63,7 @@ def test_conversion_maps_each_glove_column_to_its_joint_with_sign():
     for c, col in enumerate(GLOVE_COLUMNS[:20]):
         row = np.zeros((1, 23))
         row[0, c] = -0.5  # glove flexion is negative
-        out = glove_to_joint_angles(row)[0]
+        out = glove_to_joint_angles(row, calibrate=False)[0]  # signs and units only
         nz = np.flatnonzero(out)
         assert nz.size == 1, col
         name = JOINT_NAMES[nz[0]]
@@ -78,6 +78,10 @@ def test_conversion_maps_each_glove_column_to_its_joint_with_sign():
     out = glove_to_joint_angles(row)[0]
     assert out[_idx("thumb_cmc_abd")] == pytest.approx(np.degrees(0.1))
     assert out[_idx("index_pip")] == pytest.approx(np.degrees(0.2))
+    # the thumb rotation is calibrated on top: 0.55 * (-T_Rot - 8.5 deg)
+    row[0, GLOVE_COLUMNS.index("T_Rot")] = -0.5
+    out = glove_to_joint_angles(row)[0]
+    assert out[_idx("thumb_cmc_rot")] == pytest.approx(0.55 * (np.degrees(0.5) - 8.5))
 
 
 def test_conversion_rejects_too_few_columns_and_degrees():
