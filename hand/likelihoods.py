@@ -808,17 +808,41 @@ class EdgeLikelihood(_ProjectedLikelihood):
         o = np.broadcast_to(orient[..., None], valid.shape)
         return valid, o, np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)
 
-    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
-        """Edge log likelihood ``(N,)`` of projected hypotheses."""
+    def _point_terms(
+        self, batch: ProjectedStates, observation: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
         shape = _image_field(observation, "edges").shape
         valid, o, py, px = self.counted(batch, shape)
         vals = self.response_at(observation, o, py, px, valid)  # 0 where not valid
         vals *= self.gain(observation)
         np.log1p(vals, out=vals)  # log 1 = 0 where not valid
+        return vals, valid
+
+    def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """Edge log likelihood ``(N,)`` of projected hypotheses."""
+        vals, valid = self._point_terms(batch, observation)
         total = vals.sum(axis=(1, 2, 3))
         if self.offset:
             total += self.offset * np.count_nonzero(valid, axis=(1, 2, 3))
         return total
+
+    def log_likelihood_links(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """Per-link edge log likelihood ``(N, L)`` (all links; unsampled links are 0).
+
+        The row sums equal :meth:`log_likelihood_projected` up to float summation order;
+        occlusion is decided in the full hypothesis (a point hidden by another link's patch
+        counts 0 for its own link).
+        """
+        vals, valid = self._point_terms(batch, observation)
+        per = vals.sum(axis=(2, 3))
+        if self.offset:
+            per += self.offset * np.count_nonzero(valid, axis=(2, 3))
+        n_links = batch.projection.quads.shape[1]
+        if per.shape[1] == n_links:
+            return per
+        out = np.zeros((per.shape[0], n_links))
+        out[:, self.links] = per
+        return out
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Straightforward per-hypothesis, per-point implementation (tests and benchmarks).
@@ -992,8 +1016,10 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
             cache[key] = (img, float(sil.sum()))
         return cache[key]
 
-    def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
+    def _weighted_points(
+        self, batch: ProjectedStates, observation: Any
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Quadrature weights of the counted points and the silhouette read at them."""
         img, _ = self._silhouette(observation)
         h, w = img.shape
         x, y, wt = self._points(batch)
@@ -1001,11 +1027,49 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         py = np.floor(y + 0.5).astype(np.int64)
         keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.hidden(("area", id(self)))
         wt = np.where(keep, wt, 0.0)
-        area = wt.sum(axis=(1, 2, 3))
         if self.mode == "area":
+            return wt, None
+        return wt, img[np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)]
+
+    def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
+        wt, s = self._weighted_points(batch, observation)
+        area = wt.sum(axis=(1, 2, 3))
+        if s is None:
             return area, np.zeros_like(area)
-        s = img[np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)]
         return area, (wt * s).sum(axis=(1, 2, 3))
+
+    def link_areas(
+        self, batch: ProjectedStates, observation: Any
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``A_M`` and ``A_{M and I}`` per hypothesis and link, ``(N, L)`` each (pixels).
+
+        A pixel covered by several patches counts once, for the patch that owns it.
+        """
+        wt, s = self._weighted_points(batch, observation)
+        area = wt.sum(axis=(2, 3))
+        if s is None:
+            return area, np.zeros_like(area)
+        return area, (wt * s).sum(axis=(2, 3))
+
+    def log_likelihood_links(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """Per-link silhouette terms ``(N, L)``: each link's share of the score.
+
+        ``mode="pixels"``: ``-c (A_l - 2 A_{l and I})`` per link, plus ``-c A_I`` (the
+        image's side, the same for every hypothesis) on link 0, so the row sums equal the
+        full score. The quadratic modes do not split into links: link 0 carries the whole
+        score and the others 0.
+        """
+        a_img = self._silhouette(observation)[1]
+        if self.mode == "pixels":
+            area, inter = self.link_areas(batch, observation)
+            per = -self.pixel_cost * (area - 2.0 * inter)
+            per[:, 0] -= self.pixel_cost * a_img
+            return per
+        area, inter = self.areas(batch, observation)
+        out = np.zeros((batch.n, batch.projection.quads.shape[1]))
+        out[:, 0] = self._score(area, inter, a_img)
+        return out
 
     def _score(self, area: np.ndarray, inter: np.ndarray, a_img: float) -> np.ndarray:
         if self.mode == "area":
@@ -1060,9 +1124,29 @@ class CombinedLikelihood:
     terms
         ``(likelihood, weight)`` pairs (e.g. an :class:`EdgeLikelihood` and a
         :class:`SilhouetteLikelihood`).
+    temperature
+        ``T > 0``: the result is ``sum_i w_i log p_i / T``. Neighbouring edge points and
+        silhouette pixels are strongly correlated, so the product of their terms is
+        over-confident (one particle set's log likelihoods span hundreds of nats); ``T``
+        divides the number of effectively independent measurements. Chosen by the measured
+        coverage of the truth (``benchmarks/likelihood_temperature.py``).
+    parts
+        Groups of link indices for :meth:`log_likelihood_parts` (one column per group);
+        default: the model's branches (:func:`hand.partitions.branch_partitions`: palm,
+        thumb, index, middle, ring, little for the hand).
     """
 
-    def __init__(self, terms: Sequence[tuple[_ProjectedLikelihood, float]]) -> None:
+    def __init__(
+        self,
+        terms: Sequence[tuple[_ProjectedLikelihood, float]],
+        temperature: float = 1.0,
+        parts: Sequence[Sequence[int]] | None = None,
+    ) -> None:
+        if not (isinstance(temperature, int | float) and math.isfinite(temperature)):
+            raise TypeError(f"temperature must be a positive number, got {temperature!r}")
+        if not temperature > 0:
+            raise ValueError(f"temperature must be positive, got {temperature}")
+        self.temperature = float(temperature)
         terms = list(terms)
         if not terms:
             raise ValueError("terms must hold at least one (likelihood, weight) pair")
@@ -1081,6 +1165,22 @@ class CombinedLikelihood:
             if lik.clip_joints != first.clip_joints:
                 raise ValueError(f"terms[{i}] clip_joints differs from terms[0]")
         self.terms = [(lik, float(w)) for lik, w in terms]
+        n_links = len(first.model.link_names)
+        if parts is None:
+            self.parts = None
+        else:
+            groups = [list(g) for g in parts]
+            seen: set[int] = set()
+            for j, g in enumerate(groups):
+                for i, l in enumerate(g):
+                    if not (isinstance(l, int | np.integer) and 0 <= int(l) < n_links):
+                        raise ValueError(
+                            f"parts[{j}][{i}]={l!r} is not a link index in [0, {n_links})"
+                        )
+                    if int(l) in seen:
+                        raise ValueError(f"parts[{j}][{i}]: link {int(l)} is in two parts")
+                    seen.add(int(l))
+            self.parts = [np.asarray(g, dtype=np.int64) for g in groups]
 
     @property
     def state_space(self) -> StateSpace:
@@ -1106,7 +1206,51 @@ class CombinedLikelihood:
         for lik, w in self.terms:
             if w:
                 total += w * lik.log_likelihood_projected(batch, observation)
+        if self.temperature != 1.0:
+            total /= self.temperature
         return total
+
+    def link_groups(self) -> list[np.ndarray]:
+        """The link-index groups of :meth:`log_likelihood_parts`."""
+        if self.parts is None:
+            from hand.partitions import branch_partitions
+
+            space = self.state_space
+            if space.kind != "joint":  # the links' branches do not depend on the space
+                from hand.state_space import StateSpace
+
+                space = StateSpace.joint_space(space.joint_names, pose=space.pose)
+            self.parts = [
+                np.asarray(g, dtype=np.int64)
+                for g in branch_partitions(self.terms[0][0].model, space).links
+            ]
+        return self.parts
+
+    def log_likelihood_links(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """Per-link log likelihood ``(N, L)`` (tempered); occlusion from the full hypothesis."""
+        batch = self.terms[0][0].project(states)
+        per = np.zeros((batch.n, batch.projection.quads.shape[1]))
+        for lik, w in self.terms:
+            if w:
+                lik.register_points(batch)
+        for lik, w in self.terms:
+            if w:
+                per += w * lik.log_likelihood_links(batch, observation)
+        if self.temperature != 1.0:
+            per /= self.temperature
+        return per
+
+    def log_likelihood_parts(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``(N, K)``: the log likelihood's share of each part (:meth:`link_groups`).
+
+        Column ``j`` sums the terms of part ``j``'s links, each hypothesis projected and its
+        occlusion resolved in full; links in no part are left out, so the columns sum to
+        :meth:`log_likelihood` (up to float rounding) when the parts cover every link. The
+        partitioned update uses the columns as importance functions and corrects by the full
+        likelihood at the end, so they need not sum to it exactly.
+        """
+        per = self.log_likelihood_links(states, observation)
+        return np.stack([per[:, g].sum(axis=1) for g in self.link_groups()], axis=1)
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Sum of the terms' per-hypothesis reference implementations."""

@@ -7,7 +7,7 @@ import numpy as np
 from hand._gaussian import Gaussian, as_covariance, check_covariance
 from hand.state_space import StateSpace
 
-__all__ = ["GaussianAXPrior"]
+__all__ = ["GaussianAXPrior", "ScaleMixturePrior"]
 
 
 class GaussianAXPrior:
@@ -122,3 +122,181 @@ class GaussianAXPrior:
         if new.shape[0] != old.shape[0]:
             raise ValueError(f"new and old must have the same rows, got {new.shape} {old.shape}")
         return self._noise.log_pdf_paired(new, self.mean(old))
+
+
+class ScaleMixturePrior:
+    """Heavy-tailed random walk with optional per-group resets to a natural distribution.
+
+    Each dimension moves by a two-component Gaussian scale mixture, ``x_t[d] = x_{t-1}[d] +
+    sigma_d e_d`` with independent ``e_d ~ (1 - rho) N(0, 1) + rho N(0, kappa^2)``: most
+    frames move by about ``sigma``, and a fraction ``rho`` of the joints in a frame jumps by
+    about ``kappa sigma`` (real hand motion is fast in bursts: per joint and frame the
+    recorded test motion's 95th percentile is 3.4 degrees and its maximum 26 degrees).
+
+    With ``reset_groups``, each group of dimensions (e.g. a finger's four joints) is, with
+    probability ``reset_prob``, drawn afresh from ``N(reset_mean_g, reset_cov_gg)`` (the
+    natural-motion model's distribution of that finger) instead of moving from its parent: a
+    track that lost a finger can find it again without a separate recovery mechanism, and
+    the density stays exact (a two-component mixture per group).
+
+    The density factorises over the groups (and over the dimensions outside any group), so
+    it is block-diagonal for a partition of the state into those groups: the partitioned
+    update's requirement. Implements :class:`smc.TransitionPrior`.
+
+    Parameters
+    ----------
+    state_space
+        The tracker state layout.
+    sigmas
+        ``(D,)`` per-dimension sigma of the core component, in state units.
+    tail_prob
+        ``rho`` in ``[0, 1)``: probability that a dimension takes the wide component.
+    tail_scale
+        ``kappa >= 1``: the wide component's sigma as a multiple of ``sigmas``.
+    reset_groups
+        Disjoint groups of state-column indices that may reset (default: none).
+    reset_prob
+        Probability per group and frame of a reset, in ``[0, 1)``.
+    reset_mean, reset_cov
+        ``(D,)`` and ``(D, D)``: the reset distribution (only each group's block is used).
+
+    Examples
+    --------
+    >>> space = StateSpace.joint_space(("a", "b"), pose="none")
+    >>> prior = ScaleMixturePrior(space, [2.0, 2.0], tail_prob=0.1, tail_scale=5.0)
+    >>> prior.sample(np.zeros((4, 2)), np.random.default_rng(0)).shape
+    (4, 2)
+    """
+
+    def __init__(
+        self,
+        state_space: StateSpace,
+        sigmas: np.ndarray,
+        tail_prob: float = 0.1,
+        tail_scale: float = 5.0,
+        reset_groups: list[list[int]] | None = None,
+        reset_prob: float = 0.0,
+        reset_mean: np.ndarray | None = None,
+        reset_cov: np.ndarray | None = None,
+    ) -> None:
+        if not isinstance(state_space, StateSpace):
+            raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
+        self.state_space = state_space
+        d = state_space.dim
+        s = np.asarray(sigmas, dtype=float).reshape(-1)
+        if s.shape != (d,) or not np.all(np.isfinite(s)) or not np.all(s > 0):
+            raise ValueError(f"sigmas must be {d} positive finite numbers, got {s.tolist()}")
+        if not 0.0 <= float(tail_prob) < 1.0:
+            raise ValueError(f"tail_prob must be in [0, 1), got {tail_prob}")
+        if not float(tail_scale) >= 1.0:
+            raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
+        if not 0.0 <= float(reset_prob) < 1.0:
+            raise ValueError(f"reset_prob must be in [0, 1), got {reset_prob}")
+        self.sigmas = s
+        self.tail_prob = float(tail_prob)
+        self.tail_scale = float(tail_scale)
+        self.reset_prob = float(reset_prob)
+        groups = [] if reset_groups is None or self.reset_prob == 0.0 else reset_groups
+        self._groups = self._check_groups(groups, d)
+        self._resets: list[tuple[np.ndarray, np.ndarray, Gaussian]] = []
+        if self._groups:
+            mean = np.asarray(reset_mean, dtype=float).reshape(-1)
+            if reset_mean is None or mean.shape != (d,) or not np.all(np.isfinite(mean)):
+                raise ValueError(f"reset_mean must be a finite ({d},) vector with reset_groups")
+            if reset_cov is None:
+                raise ValueError(f"reset_cov must be a ({d}, {d}) covariance with reset_groups")
+            cov = np.asarray(reset_cov, dtype=float)
+            if cov.shape != (d, d):
+                raise ValueError(f"reset_cov must be ({d}, {d}), got shape {cov.shape}")
+            for j, g in enumerate(self._groups):
+                block = check_covariance(cov[np.ix_(g, g)], len(g), f"reset_cov block {j}")
+                self._resets.append((g, mean[g], Gaussian(block)))
+        grouped = np.zeros(d, dtype=bool)
+        for g in self._groups:
+            grouped[g] = True
+        self._free = np.flatnonzero(~grouped)
+        rho, kap = self.tail_prob, self.tail_scale
+        half_log_2pi = 0.5 * np.log(2.0 * np.pi)
+        self._log_core = np.log1p(-rho) - half_log_2pi
+        self._log_tail = (np.log(rho) if rho > 0 else -np.inf) - half_log_2pi - np.log(kap)
+        self._log_sig = np.log(s)
+
+    @staticmethod
+    def _check_groups(groups: list[list[int]], d: int) -> list[np.ndarray]:
+        seen: set[int] = set()
+        out = []
+        for j, g in enumerate(groups):
+            idx = list(g)
+            for i, c in enumerate(idx):
+                if not (isinstance(c, int | np.integer) and 0 <= int(c) < d):
+                    raise ValueError(f"reset_groups[{j}][{i}]={c!r} is not a column in [0, {d})")
+                if int(c) in seen:
+                    raise ValueError(f"reset_groups[{j}][{i}]: column {int(c)} is in two groups")
+                seen.add(int(c))
+            if idx:
+                out.append(np.asarray(idx, dtype=np.int64))
+        return out
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
+    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim:
+            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
+        return x
+
+    def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Draw one child per parent: ``(N, D) -> (N, D)``."""
+        x = self._check(states, "states")
+        scale = np.where(rng.random(x.shape) < self.tail_prob, self.tail_scale, 1.0)
+        out = x + rng.standard_normal(x.shape) * scale * self.sigmas
+        for g, mean, gauss in self._resets:
+            reset = rng.random(x.shape[0]) < self.reset_prob
+            fresh = gauss.sample(np.broadcast_to(mean, (x.shape[0], g.size)), rng)
+            out[:, g] = np.where(reset[:, None], fresh, out[:, g])
+        return out
+
+    def _walk(self, u: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Per-row log density of standardised steps ``u[..., cols]`` (summed over cols)."""
+        u = u[..., cols]
+        q = -0.5 * u * u
+        core = self._log_core + q
+        if self.tail_prob > 0.0:
+            core = np.logaddexp(core, self._log_tail + q / (self.tail_scale * self.tail_scale))
+        return (core - self._log_sig[cols]).sum(axis=-1)
+
+    def _log(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """``log p(new | old)`` broadcast over leading axes (last axis = state)."""
+        u = (new - old) / self.sigmas
+        out = self._walk(u, self._free)
+        log_keep = np.log1p(-self.reset_prob)
+        log_reset = np.log(self.reset_prob) if self.reset_prob > 0 else -np.inf
+        for g, mean, gauss in self._resets:
+            fresh = gauss.log_pdf_paired(
+                new[..., g].reshape(-1, g.size), np.broadcast_to(mean, (1, g.size))
+            ).reshape(new.shape[:-1])
+            fresh = np.broadcast_to(fresh, out.shape)
+            out = out + np.logaddexp(log_keep + self._walk(u, g), log_reset + fresh)
+        return out
+
+    def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Paired ``log p(new[i] | old[i])`` as ``(N,)``."""
+        new = self._check(new, "new")
+        old = self._check(old, "old")
+        if new.shape[0] != old.shape[0]:
+            raise ValueError(f"new and old must have the same rows, got {new.shape} {old.shape}")
+        return self._log(new, old)
+
+    def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Pairwise ``log p(new[m] | old[n])`` as ``(M, N)`` (in row blocks of ~8 MiB)."""
+        new = self._check(new, "new")
+        old = self._check(old, "old")
+        m, n, d = new.shape[0], old.shape[0], self.dim
+        out = np.empty((m, n))
+        rows = max(1, (1 << 20) // max(1, n * d))
+        for a in range(0, m, rows):
+            out[a : a + rows] = self._log(new[a : a + rows, None, :], old[None, :, :])
+        return out
