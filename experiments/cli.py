@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -191,16 +192,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
     out = args.out or str(Path("sweeps") / cfg.name)
-    res = run_sweep(
-        cfg,
-        out,
-        parse_grid(args.grid),
-        executor=args.executor,
-        workers=args.workers,
-        address=args.address,
-        progress=not args.quiet,
-        resume=not args.no_resume,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        res = run_sweep(
+            cfg,
+            out,
+            parse_grid(args.grid),
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            progress=not args.quiet,
+            resume=not args.no_resume,
+        )
+    for w in caught:  # e.g. a damaged result.json, run again
+        print(f"warning: {w.message}", file=sys.stderr)
     from experiments.io import read_json
 
     summary = read_json(Path(out) / "summary.json")

@@ -173,6 +173,11 @@ class PluginEntry:
         return self.factory(**kwargs)
 
 
+def _first_paragraph(doc: str) -> str:
+    """The docstring's first paragraph as one line (a summary that wraps stays whole)."""
+    return " ".join(doc.strip().split("\n\n", 1)[0].split())
+
+
 class Registry:
     """Plug-ins by role and name.
 
@@ -247,7 +252,7 @@ class Registry:
             params_model=params_model,
             inject=tuple(sig_inject if inject is None else inject),
             origin=origin,
-            description=(inspect.getdoc(factory) or "").split("\n", 1)[0],
+            description=_first_paragraph(inspect.getdoc(factory) or ""),
         )
         self._entries[role][name] = entry
         return entry

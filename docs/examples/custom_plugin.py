@@ -84,7 +84,7 @@ quick_settings = [
 ]
 quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
 config = HERE / "custom_plugin.yaml"
-assert main(["run", str(config), "--out", "runs/plugin", "--quiet", *quick]) == 0
+assert main(["run", str(config), "--out", "runs/plugin", "--quiet", "--overwrite", *quick]) == 0
 # The short name works too, in any process that imported my_plugins:
 assert (
     main(
@@ -94,6 +94,7 @@ assert (
             "--out",
             "runs/plugin_short",
             "--quiet",
+            "--overwrite",
             "--methods",
             "student_t",
             "--set",

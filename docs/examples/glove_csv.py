@@ -98,6 +98,7 @@ assert (
             "--out",
             "runs/my_model",
             "--quiet",
+            "--overwrite",
             "--set",
             "motion_model.source=file",
             "--set",

@@ -106,6 +106,9 @@ quick_settings = [
     "output.plots=false",
 ]
 quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
-assert main(["run", "other_object.yaml", "--out", "runs/figure", "--quiet", *quick]) == 0
+assert (
+    main(["run", "other_object.yaml", "--out", "runs/figure", "--quiet", "--overwrite", *quick])
+    == 0
+)
 # --8<-- [end:config]
 assert Path("runs/figure/summary.json").is_file()

@@ -19,8 +19,9 @@ WORK.mkdir(parents=True, exist_ok=True)
 os.chdir(WORK)
 
 # --8<-- [start:demo]
-# The same as the shell command `handsmc demo --out handsmc-demo`.
-status = main(["demo", "--out", "handsmc-demo", "--quiet", *quick])
+# The same as `handsmc demo --out handsmc-demo --overwrite` (--overwrite: running again
+# replaces the results; without it a folder that already holds results is refused).
+status = main(["demo", "--out", "handsmc-demo", "--quiet", "--overwrite", *quick])
 assert status == 0
 
 out = Path("handsmc-demo")

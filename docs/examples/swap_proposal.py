@@ -101,6 +101,8 @@ quick_settings = [
     "output.plots=false",
 ]
 quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
-assert main(["run", str(config), "--out", "runs/swap_proposal", "--quiet", *quick]) == 0
+assert (
+    main(["run", str(config), "--out", "runs/swap_proposal", "--quiet", "--overwrite", *quick]) == 0
+)
 # --8<-- [end:config]
 assert Path("runs/swap_proposal/summary.json").is_file()

@@ -57,7 +57,9 @@ quick_settings = [
     "output.plots=false",
 ]
 quick = [arg for kv in quick_settings for arg in ("--set", kv)] if QUICK else []
-assert main(["run", "video_frames.yaml", "--out", "runs/video", "--quiet", *quick]) == 0
+assert (
+    main(["run", "video_frames.yaml", "--out", "runs/video", "--quiet", "--overwrite", *quick]) == 0
+)
 
 # 3. The estimate, frame by frame (joint angles in degrees, translation in pixels).
 header, *rows = Path("runs/video/manifold_is/frames.csv").read_text().splitlines()

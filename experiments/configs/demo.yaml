@@ -76,4 +76,4 @@ methods:
     weighting: marginal
     n_particles: 100
     ess_threshold: 0.5
-output: {plots: true, animation: true, animation_frames: 40}
+output: {plots: true, animation: true, animation_frames: 100}

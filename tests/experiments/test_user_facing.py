@@ -295,3 +295,21 @@ def test_every_run_executes_with_one_blas_thread(tiny_dir, monkeypatch):
     payload = sweep_mod.execute_run(spec)
     assert payload["status"] == "failed" and "stop" in payload["error"]
     assert seen and seen[0] and all(n == 1 for n in seen[0])
+
+
+def test_plugins_lists_whole_descriptions():
+    from experiments.registry import Registry
+
+    def wrapped(n: int = 1):
+        """A summary that is long enough to wrap
+        onto a second line of the docstring.
+
+        Details not shown.
+        """
+
+    reg = Registry(builtins=False, entry_points=False)
+    reg.register("resampler", "wrapped", wrapped)
+    (row,) = reg.describe()["resampler"]
+    assert row["doc"] == (
+        "A summary that is long enough to wrap onto a second line of the docstring."
+    )
