@@ -12,6 +12,8 @@ any process, thread or machine, and methods sharing a seed number still draw ind
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import time
 import zlib
 from collections import OrderedDict
@@ -135,6 +137,29 @@ def _cached_sequence(config: ExperimentConfig) -> Sequence:
             _SEQUENCES.popitem(last=False)
     _SEQUENCES.move_to_end(key)
     return _SEQUENCES[key]
+
+
+def _with_fresh_caches(sequence: Sequence) -> Sequence:
+    """The cached sequence with every observation's ``cache`` emptied, for one run.
+
+    Likelihoods memoise per-frame work in ``observation.cache``, and may choose how to
+    compute a value by what is memoised there (the edge response is read from a full
+    array when one is cached and summed directly otherwise: equal values, not equal bits).
+    Sharing the caches between runs would make a run's bits depend on the runs the same
+    process ran before it (a pool worker's or a Dask worker's history); each run starts
+    from the empty caches an observation is made with instead. The frames themselves are
+    shared, not copied.
+    """
+    observations = []
+    for obs in sequence.observations:
+        if isinstance(getattr(obs, "cache", None), dict):
+            obs = copy.copy(obs)
+            try:
+                obs.cache = {}
+            except (AttributeError, dataclasses.FrozenInstanceError):
+                object.__setattr__(obs, "cache", {})
+        observations.append(obs)
+    return dataclasses.replace(sequence, observations=observations)
 
 
 def load_motion_model(config: ExperimentConfig) -> Any:
@@ -269,7 +294,7 @@ def run_single(
     method, seed = config.methods[0], config.seeds[0]
     t0 = time.perf_counter()
     spec, model, hand_length = build_object(config.object)
-    sequence = _cached_sequence(config)
+    sequence = _with_fresh_caches(_cached_sequence(config))
     t_seq = time.perf_counter() - t0
     pf, space, plugins = build_filter(config, method, seed, sequence, model, spec, registry)
     centred = [p for p in (plugins["prior"], plugins["proposal"]) if hasattr(p, "set_center")]

@@ -18,9 +18,11 @@ Layout of a sweep folder::
 A ``result.json`` that cannot be read (a sweep killed while a disk was full, a file
 truncated by hand) is reported with a warning and its run is run again.
 
-Every run executes with the BLAS libraries limited to one thread (:func:`single_blas_thread`):
-the Dask nanny starts its workers that way, and a multi-threaded BLAS may sum in another
-order, so the local executors do the same and all executors give the same bits.
+A run's bits depend on its config alone, not on the runs its worker process ran before it:
+each run starts from empty observation caches (a likelihood may compute a value one way or
+another depending on what is memoised there), and executes with the BLAS libraries limited
+to one thread (:func:`single_blas_thread`; the Dask nanny starts its workers that way, and a
+multi-threaded BLAS may sum in another order). So all executors give the same bits.
 
 Grid keys are dotted config paths (``sequence.path``, ``methods.manifold_is.proposal.params.
 sigma_s``) or the shorthands ``n_particles`` (every method), ``seed``/``seeds`` and

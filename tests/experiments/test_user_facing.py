@@ -313,3 +313,15 @@ def test_plugins_lists_whole_descriptions():
     assert row["doc"] == (
         "A summary that is long enough to wrap onto a second line of the docstring."
     )
+
+
+def test_a_run_does_not_depend_on_the_runs_its_process_ran_before(tiny_dir):
+    """Why local pool and Dask differed: a big run left a full edge-response array in the
+    shared observations' caches, and later runs in that worker read it instead of summing
+    directly (equal values, other bits). Each run now starts from empty caches."""
+    cfg = load_config(tiny_dir / "tiny.yaml", ["output.plots=false", "output.animation=false"])
+    small = sweep_mod.expand_runs(cfg, {"method": ["cond"], "n_particles": [8]})[0]
+    big = sweep_mod.expand_runs(cfg, {"method": ["man"], "n_particles": [400]})[0]
+    first = sweep_mod.execute_run(small)["frames_csv"]
+    sweep_mod.execute_run(big)  # many queries per frame: the full response array is built
+    assert sweep_mod.execute_run(small)["frames_csv"] == first
