@@ -2,7 +2,9 @@
 
 Plug-ins (initial distribution, transition prior, proposal, likelihood, resampler) are small
 classes following the :mod:`smc.interfaces` protocols; :class:`ParticleFilter` composes them
-with the standard or the marginal weighting scheme and tracks the log evidence.
+with the standard or the marginal weighting scheme and tracks the log evidence. How the
+children meet each observation is the ``update=`` argument (:mod:`smc.updates`): importance
+(default), tempered, partitioned or annealed.
 """
 
 from smc.dynamics import LinearGaussianPrior
@@ -30,25 +32,41 @@ from smc.resampling import (
     systematic_resample,
 )
 from smc.simulate import simulate
+from smc.updates import (
+    AnnealedUpdate,
+    FrameContext,
+    ImportanceUpdate,
+    MoveTarget,
+    PartitionedUpdate,
+    TemperedUpdate,
+    Update,
+    UpdateResult,
+    random_walk_metropolis,
+)
 from smc.weighting import WEIGHTINGS, log_mixture_density
 
 __all__ = [
+    "AnnealedUpdate",
     "BootstrapProposal",
     "Callback",
     "DegenerateWeightsError",
     "FilterResult",
+    "FrameContext",
     "FrameDiagnostics",
     "GaussianInitial",
     "GaussianKernel",
     "GaussianRandomWalkProposal",
+    "ImportanceUpdate",
     "Initial",
     "KalmanResult",
     "Likelihood",
     "LinearGaussianLikelihood",
     "LinearGaussianPrior",
+    "MoveTarget",
     "MultinomialResampler",
     "ParticleFilter",
     "ParticleSet",
+    "PartitionedUpdate",
     "Proposal",
     "RESAMPLERS",
     "Resampler",
@@ -56,7 +74,10 @@ __all__ = [
     "SMCError",
     "StratifiedResampler",
     "SystematicResampler",
+    "TemperedUpdate",
     "TransitionPrior",
+    "Update",
+    "UpdateResult",
     "WEIGHTINGS",
     "as_covariance",
     "ess_from_log_weights",
@@ -67,6 +88,7 @@ __all__ = [
     "multinomial_resample",
     "normalise_log_weights",
     "offspring_counts",
+    "random_walk_metropolis",
     "residual_resample",
     "simulate",
     "stratified_resample",

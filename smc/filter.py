@@ -6,7 +6,7 @@ import math
 import numbers
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -17,7 +17,15 @@ from smc.logmath import log_sum_exp
 from smc.particle_set import ParticleSet
 from smc.proposals import BootstrapProposal
 from smc.resampling import SystematicResampler
-from smc.weighting import WEIGHTINGS, default_block_size, log_mixture_density
+from smc.updates.base import (
+    FrameContext,
+    UpdateResult,
+    check_ancestors_output,
+    check_states_output,
+    check_vector_output,
+)
+from smc.updates.importance import ImportanceUpdate
+from smc.weighting import WEIGHTINGS
 
 __all__ = ["ParticleFilter", "FilterResult", "FrameDiagnostics", "Callback"]
 
@@ -41,6 +49,17 @@ class FrameDiagnostics:
         Running ``log p(z_{0:t})`` estimate after this frame.
     time_s : float
         Wall-clock seconds the step took.
+    stages : int, optional
+        Stages the update used: tempering stages, partitions (plus their tempering stages)
+        or annealing layers; 1 for the importance update.
+    n_likelihood_evals : int, optional
+        Per-particle likelihood evaluations spent in the frame (``N`` for the importance
+        update; every MCMC proposal and every partial-likelihood evaluation counts). ``0``
+        when not recorded.
+    betas : tuple of float, optional
+        The likelihood exponent reached at the end of each stage: ``(1.0,)`` for the
+        importance update, the exponent of the current group's part for
+        :class:`PartitionedUpdate`, each layer's exponent for :class:`AnnealedUpdate`.
     """
 
     frame: int
@@ -49,6 +68,9 @@ class FrameDiagnostics:
     log_evidence_increment: float
     log_evidence: float
     time_s: float
+    stages: int = 1
+    n_likelihood_evals: int = 0
+    betas: tuple[float, ...] = ()
 
 
 #: ``callback(frame_index, particle_set, diagnostics) -> bool | None``; ``True`` stops a run.
@@ -77,6 +99,13 @@ class FilterResult:
         The weighted particle set after the last processed frame.
     stopped_early : bool
         Whether the callback stopped the run before the observations ran out.
+    stages : numpy.ndarray, optional
+        ``(T,)`` int, stages the update used per frame (default: ones).
+    n_likelihood_evals : numpy.ndarray, optional
+        ``(T,)`` int, per-particle likelihood evaluations per frame (default: zeros, i.e.
+        not recorded).
+    betas : tuple of tuple of float, optional
+        Per frame, the likelihood exponent reached at the end of each stage.
     """
 
     means: np.ndarray
@@ -87,10 +116,21 @@ class FilterResult:
     times: np.ndarray
     final_particles: ParticleSet
     stopped_early: bool = False
+    stages: np.ndarray | None = None
+    n_likelihood_evals: np.ndarray | None = None
+    betas: tuple[tuple[float, ...], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        t = int(np.shape(self.means)[0])
+        if self.stages is None:
+            object.__setattr__(self, "stages", np.ones(t, dtype=np.int64))
+        if self.n_likelihood_evals is None:
+            object.__setattr__(self, "n_likelihood_evals", np.zeros(t, dtype=np.int64))
 
     @property
     def log_evidence(self) -> float:
-        """Estimate of ``log p(z_{0:T-1})``: the sum of the increments of this run."""
+        """Estimate of ``log p(z_{0:T-1})``: the sum of the increments of this run (NaN
+        when the update gives no evidence estimate, e.g. :class:`smc.AnnealedUpdate`)."""
         return float(np.sum(self.log_evidence_increments))
 
     @property
@@ -150,6 +190,12 @@ class ParticleFilter:
     block_size : int, optional
         Rows per pairwise block in the marginal scheme (default: about 2**20 / N, so a
         block holds about 8 MiB).
+    update : Update, optional
+        How the children meet the observation: ``None`` (default) is the importance update
+        (:class:`ImportanceUpdate`, step 3 above); :class:`TemperedUpdate`,
+        :class:`PartitionedUpdate` and :class:`AnnealedUpdate` replace steps 2-4 of every
+        frame (the resampling decision of step 1 stays in the filter). See
+        :mod:`smc.updates`.
 
     Examples
     --------
@@ -177,6 +223,7 @@ class ParticleFilter:
         ess_threshold: float = 0.5,
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
         block_size: int | None = None,
+        update: Any = None,
     ) -> None:
         self.n_particles = positive_int(n_particles, "n_particles")
         if not isinstance(weighting, str) or weighting not in WEIGHTINGS:
@@ -206,6 +253,22 @@ class ParticleFilter:
                 f"got {type(resampler).__name__}"
             )
         self._check_dims(initial=initial, prior=prior, likelihood=likelihood, proposal=proposal)
+        update = ImportanceUpdate() if update is None else update
+        if not callable(getattr(update, "update", None)):
+            raise TypeError(
+                "update must implement smc.Update (an update(ctx) method), "
+                f"got {type(update).__name__}"
+            )
+        check = getattr(update, "check", None)
+        if callable(check):
+            check(
+                initial=initial,
+                prior=prior,
+                likelihood=likelihood,
+                proposal=proposal,
+                weighting=weighting,
+            )
+        self.update = update
         self.initial = initial
         self.prior = prior
         self.likelihood = likelihood
@@ -292,38 +355,13 @@ class ParticleFilter:
 
     # ------------------------------------------------------------------ checks
     def _states(self, states: Any, source: str, frame: int, dim: int | None) -> np.ndarray:
-        x = np.asarray(states, dtype=np.float64)
-        n = self.n_particles
-        if x.ndim != 2 or x.shape[0] != n or (dim is not None and x.shape[1] != dim):
-            want = f"({n}, {dim if dim is not None else 'D'})"
-            raise ValueError(f"frame {frame}: {source} must return shape {want}, got {x.shape}")
-        if not np.isfinite(x).all():
-            raise ValueError(f"frame {frame}: {source} returned non-finite states")
-        return x
+        return check_states_output(states, self.n_particles, source, frame, dim)
 
     def _vector(self, values: Any, source: str, frame: int) -> np.ndarray:
-        v = np.asarray(values, dtype=np.float64)
-        if v.shape != (self.n_particles,):
-            raise ValueError(
-                f"frame {frame}: {source} must return shape ({self.n_particles},), got {v.shape}"
-            )
-        if np.isnan(v).any():
-            raise ValueError(f"frame {frame}: {source} returned NaN")
-        if np.isposinf(v).any():
-            raise ValueError(f"frame {frame}: {source} returned +inf")
-        return v
+        return check_vector_output(values, self.n_particles, source, frame)
 
     def _ancestors(self, ancestors: Any, frame: int) -> np.ndarray:
-        a = np.asarray(ancestors)
-        n = self.n_particles
-        if a.shape != (n,) or a.dtype.kind not in "iu":
-            raise ValueError(
-                f"frame {frame}: resampler must return ({n},) integer indices, "
-                f"got shape {a.shape} dtype {a.dtype}"
-            )
-        if a.min() < 0 or a.max() >= n:
-            raise ValueError(f"frame {frame}: resampler returned indices outside [0, {n})")
-        return a.astype(np.int64, copy=False)
+        return check_ancestors_output(ancestors, self.n_particles, frame)
 
     @staticmethod
     def _check_observation(observation: Any, frame: int) -> None:
@@ -358,9 +396,16 @@ class ParticleFilter:
         self._check_observation(observation, frame)
         start = time.perf_counter()
         if self._particles is None:
-            new_set, increment = self._first(observation, frame)
+            ctx = self._first(observation, frame)
         else:
-            new_set, increment = self._advance(self._particles, observation, frame)
+            ctx = self._advance(self._particles, observation, frame)
+        out = self.update.update(ctx)
+        if not isinstance(out, UpdateResult):
+            raise TypeError(
+                f"frame {frame}: update.update must return an smc.UpdateResult, "
+                f"got {type(out).__name__}"
+            )
+        new_set, increment = self._finish(out, ctx, frame)
         elapsed = time.perf_counter() - start
         self._particles = new_set
         self._frame = frame
@@ -372,17 +417,21 @@ class ParticleFilter:
             log_evidence_increment=increment,
             log_evidence=self._log_evidence,
             time_s=elapsed,
+            stages=int(out.stages),
+            n_likelihood_evals=int(ctx.n_likelihood_evals),
+            betas=tuple(float(b) for b in out.betas),
         )
 
     def _finish(
-        self,
-        states: np.ndarray,
-        log_w: np.ndarray,
-        log_carried_total: float,
-        ancestors: np.ndarray | None,
-        resampled: bool,
-        frame: int,
+        self, out: UpdateResult, ctx: FrameContext, frame: int
     ) -> tuple[ParticleSet, float]:
+        states = self._states(out.states, "update.update (states)", frame, ctx.dim)
+        log_w = np.array(out.log_weights, dtype=np.float64)  # a private copy, normalised below
+        if log_w.shape != (self.n_particles,):
+            raise ValueError(
+                f"frame {frame}: update.update must return ({self.n_particles},) log weights, "
+                f"got shape {log_w.shape}"
+            )
         if np.isnan(log_w).any() or np.isposinf(log_w).any():
             raise ValueError(
                 f"frame {frame}: the importance weights are NaN or +inf; the prior and "
@@ -393,26 +442,46 @@ class ParticleFilter:
         if total == -math.inf:
             raise DegenerateWeightsError(frame)
         log_w -= total
+        ancestors = ctx.ancestors if out.ancestors is None else out.ancestors
+        if ancestors is not None:
+            ancestors = np.array(ancestors, dtype=np.int64)
+            ancestors.flags.writeable = False
         states.flags.writeable = False
         log_w.flags.writeable = False
-        if ancestors is not None:
-            ancestors.flags.writeable = False
-        return ParticleSet(states, log_w, ancestors, resampled), total - log_carried_total
+        increment = float(out.log_evidence_increment)
+        return ParticleSet(states, log_w, ancestors, ctx.resampled), increment
 
-    def _first(self, observation: Any, frame: int) -> tuple[ParticleSet, float]:
-        x = self._states(
-            self.initial.sample(self.n_particles, self._rng), "initial.sample", frame, None
+    def _context(self, observation: Any, frame: int, **state: Any) -> FrameContext:
+        return FrameContext(
+            frame=frame,
+            observation=observation,
+            n_particles=self.n_particles,
+            initial=self.initial,
+            prior=self.prior,
+            likelihood=self.likelihood,
+            proposal=self.proposal,
+            resampler=self.resampler,
+            rng=self._rng,
+            weighting=self.weighting,
+            from_prior=self._from_prior,
+            block_size=self.block_size,
+            **state,
         )
-        log_lik = self._vector(
-            self.likelihood.log_likelihood(x, observation), "likelihood.log_likelihood", frame
-        )
-        # carried weights are uniform, 1/N each: their log-sum-exp is 0
-        log_w = log_lik - math.log(self.n_particles)
-        return self._finish(x, log_w, 0.0, None, False, frame)
 
-    def _advance(
-        self, prev: ParticleSet, observation: Any, frame: int
-    ) -> tuple[ParticleSet, float]:
+    def _first(self, observation: Any, frame: int) -> FrameContext:
+        n = self.n_particles
+        return self._context(
+            observation,
+            frame,
+            previous=None,
+            parents=None,
+            ancestors=None,
+            resampled=False,
+            log_carried=np.full(n, -math.log(n)),
+            log_carried_total=0.0,
+        )
+
+    def _advance(self, prev: ParticleSet, observation: Any, frame: int) -> FrameContext:
         n = self.n_particles
         old = prev.states
         log_prev = prev.log_weights  # normalised by _finish
@@ -423,54 +492,23 @@ class ParticleFilter:
         if resample:
             ancestors = self._ancestors(self.resampler(w_prev, self._rng), frame)
             parents = old[ancestors]
+            log_carried = np.full(n, -math.log(n))
+            log_carried_total = 0.0
         else:
             ancestors = np.arange(n, dtype=np.int64)
             parents = old
-        new = self._states(
-            self.proposal.propose(parents, observation, self._rng, self.prior),
-            "proposal.propose",
+            log_carried = log_prev
+            log_carried_total = float(log_sum_exp(log_prev))
+        return self._context(
+            observation,
             frame,
-            old.shape[1],
+            previous=prev,
+            parents=parents,
+            ancestors=ancestors,
+            resampled=resample,
+            log_carried=log_carried,
+            log_carried_total=log_carried_total,
         )
-        log_lik = self._vector(
-            self.likelihood.log_likelihood(new, observation), "likelihood.log_likelihood", frame
-        )
-        log_n = math.log(n)
-        if self.weighting == "standard":
-            if resample:
-                log_w = log_lik - log_n
-                log_carried_total = 0.0
-            else:
-                log_w = log_lik + log_prev
-                log_carried_total = float(log_sum_exp(log_prev))
-            if not self._from_prior:
-                log_p = self._vector(
-                    self.prior.log_density_paired(new, parents), "prior.log_density_paired", frame
-                )
-                log_q = self._vector(
-                    self.proposal.log_density_paired(new, parents, observation, self.prior),
-                    "proposal.log_density_paired",
-                    frame,
-                )
-                log_w = log_w + (log_p - log_q)
-        else:
-            block = self.block_size or default_block_size(n)
-            # f: the predictive mixture under the previous weights
-            log_f = log_mixture_density(
-                lambda b: self.prior.log_density(b, old), new, log_prev, block
-            )
-            # g: the mixture the children were really drawn from
-            log_g_mix = log_prev if resample else np.full(n, -log_n)
-            log_g = log_mixture_density(
-                lambda b: self.proposal.log_density(b, old, observation, self.prior),
-                new,
-                log_g_mix,
-                block,
-            )
-            with np.errstate(invalid="ignore"):
-                log_w = (log_f - log_g) + log_lik - log_n
-            log_carried_total = 0.0
-        return self._finish(new, log_w, log_carried_total, ancestors, resample, frame)
 
     # ------------------------------------------------------------------ running
     def run(
@@ -533,6 +571,9 @@ class ParticleFilter:
         resampled: list[bool] = []
         increments: list[float] = []
         times: list[float] = []
+        stages: list[int] = []
+        evals: list[int] = []
+        betas: list[tuple[float, ...]] = []
         stopped = False
         for observation in observations:
             diag = self.step(observation)
@@ -544,6 +585,9 @@ class ParticleFilter:
             resampled.append(diag.resampled)
             increments.append(diag.log_evidence_increment)
             times.append(diag.time_s)
+            stages.append(diag.stages)
+            evals.append(diag.n_likelihood_evals)
+            betas.append(diag.betas)
             if callback is not None and callback(diag.frame, ps, diag):
                 stopped = True
                 break
@@ -559,11 +603,14 @@ class ParticleFilter:
             times=np.asarray(times),
             final_particles=self._particles,
             stopped_early=stopped,
+            stages=np.asarray(stages, dtype=np.int64),
+            n_likelihood_evals=np.asarray(evals, dtype=np.int64),
+            betas=tuple(betas),
         )
 
     def __repr__(self) -> str:
         return (
             f"ParticleFilter(n_particles={self.n_particles}, weighting={self.weighting!r}, "
             f"ess_threshold={self.ess_threshold}, proposal={self.proposal!r}, "
-            f"resampler={self.resampler!r})"
+            f"resampler={self.resampler!r}, update={self.update!r})"
         )

@@ -1,0 +1,242 @@
+"""TemperedUpdate matches the Kalman filter; a wrong MCMC move is caught by the same check.
+
+Same statistics as ``test_kalman_oracle.py``: over 50 fixed seeds the mean of
+exp(log Zhat - log Z) is within 3 standard errors of 1 and every filtered mean is within 5
+standard errors of the Kalman mean. The sharp 1-D model needs several tempering stages per
+frame, so the stages, the internal resampling and the moves are all exercised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import smc
+from tests.smc.models import model_1d, model_4d
+from tests.smc.update_models import compare_update_to_kalman, sharp_1d
+
+SHARP = sharp_1d()
+MODEL_4D = model_4d()
+
+FAST = {("bootstrap", 0.5), ("random_walk", 1.0), ("random_walk", 0.0)}
+
+
+def _cases() -> list:
+    out = []
+    for proposal in ("bootstrap", "random_walk"):
+        for threshold in (0.0, 0.5, 1.0):
+            marks = () if (proposal, threshold) in FAST else (pytest.mark.slow,)
+            out.append(pytest.param(proposal, threshold, marks=marks, id=f"{proposal}-{threshold}"))
+    return out
+
+
+@pytest.mark.parametrize("proposal,threshold", _cases())
+def test_tempered_matches_kalman(proposal, threshold):
+    c = compare_update_to_kalman(
+        SHARP,
+        proposal,
+        smc.TemperedUpdate(target_ess=0.5),
+        threshold,
+        n_particles=100,
+        n_frames=4 if threshold == 0.0 else 6,
+    )
+    assert c.mean_stages > 2.0, c  # the likelihood is sharp: tempering really happens
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+    assert c.scaled_mse < 9.0, c
+    if threshold == 1.0:
+        assert c.resample_fraction == 1.0
+    if threshold == 0.0:
+        assert c.resample_fraction == 0.0
+
+
+@pytest.mark.slow
+def test_tempered_cess_matches_kalman_4d():
+    c = compare_update_to_kalman(
+        MODEL_4D,
+        "random_walk",
+        smc.TemperedUpdate(target_ess=0.9, criterion="cess"),
+        0.5,
+        n_particles=100,
+        n_frames=4,
+    )
+    assert c.mean_stages > 2.0, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+
+
+def _rwm_without_transition(states, log_target, target, rng):
+    """WRONG: a random-walk move that targets p(z | x)^beta alone, omitting p(x | parent)."""
+    n, dims = states.shape[0], target.dims
+    proposed = states.copy()
+    proposed[:, dims] += rng.standard_normal((n, dims.size)) @ target.chol.T
+    log_new = target.log_density(proposed) - target.log_transition(proposed)
+    log_old = log_target - target.log_transition(states)
+    accept = np.log(rng.random(n)) < log_new - log_old
+    return np.where(accept[:, None], proposed, states)
+
+
+def _prior_proposal_move(prior):
+    """A correct custom kernel: independence MH proposing from p(. | parent), so the
+    acceptance ratio is the tempered likelihood ratio (random walk at frame 0)."""
+
+    def move(states, log_target, target, rng):
+        if target.parents is None:
+            return smc.random_walk_metropolis(states, log_target, target, rng)
+        proposed = prior.sample(target.parents, rng)
+        log_new = target.log_density(proposed) - target.log_transition(proposed)
+        log_old = log_target - target.log_transition(states)
+        accept = np.log(rng.random(states.shape[0])) < log_new - log_old
+        return np.where(accept[:, None], proposed, states)
+
+    return move
+
+
+@pytest.mark.parametrize(
+    "proposal", ["bootstrap", pytest.param("random_walk", marks=pytest.mark.slow)]
+)
+def test_a_move_that_omits_the_transition_density_fails_the_check(proposal):
+    """The oracle has power: the same check rejects a move that is not invariant for
+    p(x | parent) p(z | x)^beta."""
+    wrong = smc.TemperedUpdate(target_ess=0.5, move=_rwm_without_transition)
+    c = compare_update_to_kalman(SHARP, proposal, wrong, 0.5, n_particles=100, n_frames=6)
+    assert not (c.evidence_ok and c.means_ok), c
+
+
+def test_a_custom_correct_move_passes_the_check():
+    move = _prior_proposal_move(SHARP.prior)
+    c = compare_update_to_kalman(
+        SHARP, "bootstrap", smc.TemperedUpdate(move=move), 0.5, n_particles=100, n_frames=6
+    )
+    assert c.mean_stages > 2.0, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+
+
+def test_frame_zero_is_tempered_when_initial_has_a_density():
+    pf = smc.ParticleFilter(
+        initial=SHARP.initial,
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=smc.TemperedUpdate(),
+        n_particles=200,
+        seed=1,
+    )
+    diag = pf.step(SHARP.observations[0])
+    assert diag.stages > 1
+    assert diag.betas[-1] == 1.0 and list(diag.betas) == sorted(diag.betas)
+    assert diag.n_likelihood_evals == 200 * (1 + 2 * (diag.stages - 1))
+
+    class NoDensity:
+        def sample(self, n, rng):
+            return SHARP.initial.sample(n, rng)
+
+    pf = smc.ParticleFilter(
+        initial=NoDensity(),
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=smc.TemperedUpdate(),
+        n_particles=200,
+        seed=1,
+    )
+    diag = pf.step(SHARP.observations[0])
+    assert (diag.stages, diag.n_likelihood_evals, diag.betas) == (1, 200, (1.0,))
+
+
+def test_tempered_frame_zero_evidence_is_unbiased():
+    """Frame 0 alone (tempering from the initial density) with a very sharp likelihood."""
+    m = model_1d()
+    z = m.observations[:1]
+    lik = smc.LinearGaussianLikelihood([[1.0]], [[0.01]])
+    exact = smc.kalman_filter(m.initial, m.prior, lik, z).log_evidence
+    ratios, stages = [], []
+    for seed in range(100):
+        pf = smc.ParticleFilter(
+            initial=m.initial,
+            prior=m.prior,
+            likelihood=lik,
+            update=smc.TemperedUpdate(target_ess=0.7),
+            n_particles=50,
+            seed=seed,
+        )
+        res = pf.run(z)
+        ratios.append(np.exp(res.log_evidence - exact))
+        stages.append(res.stages[0])
+    r = np.asarray(ratios)
+    assert np.mean(stages) > 3
+    assert abs(r.mean() - 1.0) < 3.0 * r.std(ddof=1) / np.sqrt(r.size), r.mean()
+
+
+def test_max_stages_one_is_the_importance_update_in_distribution():
+    pf = smc.ParticleFilter(
+        initial=SHARP.initial,
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=smc.TemperedUpdate(max_stages=1),
+        n_particles=100,
+        seed=0,
+    )
+    res = pf.run(SHARP.observations)
+    assert (res.stages == 1).all()
+    assert (res.n_likelihood_evals == 100).all()
+
+
+def test_fixed_scale_and_no_moves_run_and_count():
+    for update in (smc.TemperedUpdate(scale=0.5), smc.TemperedUpdate(n_moves=0)):
+        pf = smc.ParticleFilter(
+            initial=SHARP.initial,
+            prior=SHARP.prior,
+            likelihood=SHARP.likelihood,
+            update=update,
+            n_particles=100,
+            seed=0,
+        )
+        res = pf.run(SHARP.observations[:4])
+        expected = 100 * (1 + update.n_moves * (res.stages - 1))
+        np.testing.assert_array_equal(res.n_likelihood_evals, expected)
+        assert np.isfinite(res.log_evidence)
+
+
+def test_marginal_weighting_is_rejected_at_construction():
+    with pytest.raises(ValueError, match="TemperedUpdate supports weighting='standard' only"):
+        smc.ParticleFilter(
+            initial=SHARP.initial,
+            prior=SHARP.prior,
+            likelihood=SHARP.likelihood,
+            weighting="marginal",
+            update=smc.TemperedUpdate(),
+        )
+
+
+@pytest.mark.parametrize(
+    "kwargs,exc,match",
+    [
+        ({"target_ess": 0.0}, ValueError, "target_ess"),
+        ({"target_ess": 1.0}, ValueError, "target_ess"),
+        ({"target_ess": "half"}, TypeError, "target_ess"),
+        ({"criterion": "kl"}, ValueError, "criterion"),
+        ({"n_moves": -1}, ValueError, "n_moves"),
+        ({"n_moves": 1.5}, TypeError, "n_moves"),
+        ({"max_stages": 0}, ValueError, "max_stages"),
+        ({"scale": -1.0}, ValueError, "scale"),
+        ({"scale": float("nan")}, ValueError, "scale"),
+        ({"move": 3}, TypeError, "move"),
+    ],
+)
+def test_bad_arguments_name_the_argument(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        smc.TemperedUpdate(**kwargs)
+
+
+def test_prior_without_paired_density_is_rejected():
+    class SampleOnly:
+        def sample(self, states, rng):
+            return SHARP.prior.sample(states, rng)
+
+    with pytest.raises(TypeError, match="prior must implement log_density_paired"):
+        smc.ParticleFilter(
+            initial=SHARP.initial,
+            prior=SampleOnly(),
+            likelihood=SHARP.likelihood,
+            update=smc.TemperedUpdate(),
+        )
