@@ -237,6 +237,12 @@ class MethodConfig(StrictModel):
     resampler: PluginSpec = Field(
         default_factory=lambda: PluginSpec(name="systematic"), validate_default=True
     )
+    update: PluginSpec = Field(
+        default_factory=lambda: PluginSpec(name="importance"),
+        validate_default=True,
+        description="how new particles meet the observation: importance, tempered, "
+        "partitioned or annealed (smc.ParticleFilter's update=)",
+    )
     weighting: Literal["standard", "marginal"] = "standard"
     n_particles: int = Field(ge=1)
     ess_threshold: float = Field(
@@ -250,7 +256,7 @@ class MethodConfig(StrictModel):
             raise ValueError(f"method name {v!r} must use only letters, digits, '_', '.', '-'")
         return v
 
-    @field_validator("initial", "prior", "proposal", "likelihood", "resampler")
+    @field_validator("initial", "prior", "proposal", "likelihood", "resampler", "update")
     @classmethod
     def _registered(cls, v: PluginSpec, info: ValidationInfo) -> PluginSpec:
         return _check_plugin(info.field_name, v, info)

@@ -239,6 +239,143 @@ def _random_search_proposal(
     return RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
 
 
+def _branch_groups(model: Any, state_space: Any) -> tuple[list[list[int]], list[list[int]]]:
+    """State-column groups and joint-index groups of the model's branches (joint space)."""
+    from hand.partitions import branch_partitions
+
+    parts = branch_partitions(model, state_space)
+    p = state_space.pose_dim
+    joints = [[c - p for c in g if c >= p] for g in parts.state_dims]
+    return parts.state_partitions, joints
+
+
+def _heavy_tailed(
+    state_space: Any,
+    model: Any,
+    motion_model: Any,
+    sigma_deg: float = 3.0,
+    tail_prob: float = 0.1,
+    tail_scale: float = 4.0,
+    reset_prob: float = 0.0,
+    sigma_translation_px: float = 2.0,
+    sigma_rotation_rad: float = 0.02,
+    sigma_log_scale: float = 0.01,
+) -> Any:
+    """Heavy-tailed random walk (:class:`hand.priors.ScaleMixturePrior`).
+
+    Each dimension moves by ``sigma`` with probability ``1 - tail_prob`` and by
+    ``tail_scale * sigma`` otherwise (``sigma_deg`` per joint, pushed into configuration
+    space; the pose sigmas for the pose). With ``reset_prob > 0`` each branch (finger) of a
+    joint-space state, or the whole configuration, is redrawn from the natural-motion model
+    with that probability per frame (recovery after a loss).
+    """
+    from hand.natural_prior import ppca_covariance
+    from hand.priors import ScaleMixturePrior
+
+    p = state_space.pose_dim
+    sig = np.empty(state_space.dim)
+    sig[p:] = np.sqrt(np.diag(articulation_cov(state_space, sigma_deg)))
+    ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+    if ps is not None:
+        sig[:p] = ps
+    if reset_prob <= 0:
+        return ScaleMixturePrior(state_space, sig, tail_prob, tail_scale)
+    mean = np.zeros(state_space.dim)
+    cov = np.eye(state_space.dim)
+    if state_space.kind == "joint":
+        groups, _ = _branch_groups(model, state_space)
+        groups = [[c for c in g if c >= p] for g in groups]
+        mu, c = ppca_covariance(motion_model)
+        mean[p:], cov[p:, p:] = mu, c
+    else:
+        groups = [list(range(p, state_space.dim))]
+        cov[p:, p:] = np.diag(np.asarray(motion_model.component_variances, dtype=float))
+    return ScaleMixturePrior(
+        state_space,
+        sig,
+        tail_prob,
+        tail_scale,
+        reset_groups=[g for g in groups if g],
+        reset_prob=reset_prob,
+        reset_mean=mean,
+        reset_cov=cov,
+    )
+
+
+def _importance_update() -> Any:
+    """One reweighting of the proposed particles by the likelihood (the default)."""
+    import smc
+
+    return smc.ImportanceUpdate()
+
+
+def _partitions_param(value: Any, model: Any, state_space: Any, what: str) -> Any:
+    if value is None:
+        return None
+    if value == "branches":
+        return _branch_groups(model, state_space)[0]
+    if isinstance(value, str):
+        raise ValueError(f"{what} must be 'branches', a list of lists of state columns or null")
+    return value
+
+
+def _tempered_settings(params: dict[str, Any] | None) -> Any:
+    import smc
+
+    return None if params is None else smc.TemperedUpdate(**params)
+
+
+def _partitioned_update(
+    model: Any,
+    state_space: Any,
+    partitions: str | list[list[int]] = "branches",
+    tempered: dict[str, Any] | None = None,
+) -> Any:
+    """Partitioned sampling (MacCormick & Isard 2000) over ordered groups of state columns.
+
+    ``partitions: branches`` (default) uses the object's branches: palm and global pose,
+    then thumb, index, middle, ring and little for the hand (joint space only). ``tempered``
+    (the :class:`smc.TemperedUpdate` parameters) tempers inside each group.
+    """
+    import smc
+
+    groups = _partitions_param(partitions, model, state_space, "partitions")
+    return smc.PartitionedUpdate(groups, tempered=_tempered_settings(tempered))
+
+
+def _annealed_update(
+    model: Any,
+    state_space: Any,
+    layers: int = 10,
+    survival: float = 0.5,
+    diffusion: float = 1.0,
+    shrink: float | None = None,
+    partitions: str | list[list[int]] | None = None,
+) -> Any:
+    """The annealed particle filter (Deutscher, Blake & Reid 2000): a search, no evidence.
+
+    ``partitions: branches`` diffuses one branch per layer in turn (partitioned annealing,
+    Deutscher & Reid 2005).
+    """
+    import smc
+
+    groups = _partitions_param(partitions, model, state_space, "partitions")
+    return smc.AnnealedUpdate(layers, survival, diffusion, shrink, groups)
+
+
+def _tempered_update(
+    target_ess: float = 0.5,
+    criterion: str = "ess",
+    n_moves: int = 2,
+    max_stages: int = 100,
+    scale: float | None = None,
+) -> Any:
+    """Adaptive likelihood tempering with random-walk Metropolis moves inside a frame."""
+    import smc
+
+    return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale)
+
+
 def _bootstrap() -> Any:
     """Propose from the prior (CONDENSATION)."""
     import smc
@@ -270,23 +407,54 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
         silhouette: sil_model = Field(default_factory=sil_model)  # type: ignore[valid-type]
         edge_weight: float = 1.0
         silhouette_weight: float = 1.0
+        temperature: float = Field(
+            1.0, gt=0, description="divide the image log likelihood by this (see hand docs)"
+        )
+        natural_prior: float = Field(
+            0.0,
+            ge=0,
+            description="weight of the natural-motion model as a soft prior over joint "
+            "angles (hand.natural_prior; 0: off)",
+        )
 
     def edge_silhouette(
         model: Any,
         state_space: Any,
+        motion_model: Any,
         edge: Any,
         silhouette: Any,
         edge_weight: float,
         silhouette_weight: float,
+        temperature: float,
+        natural_prior: float,
     ) -> Any:
         """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space)."""
         from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+        from hand.natural_prior import NaturalPosePrior, ppca_covariance
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())
         s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
-        return CombinedLikelihood([(e, edge_weight), (s, silhouette_weight)])
+        prior = None
+        if natural_prior > 0:
+            if state_space.kind == "joint":
+                groups = _branch_groups(model, state_space)[1]
+            else:  # one part carries the prior; a configuration space has no branches
+                n_parts = len(_branch_groups(model, _joint_twin(state_space))[1])
+                groups = [list(range(state_space.n_joints))] + [[]] * (n_parts - 1)
+            prior = NaturalPosePrior(
+                state_space, *ppca_covariance(motion_model), natural_prior, groups
+            )
+        return CombinedLikelihood(
+            [(e, edge_weight), (s, silhouette_weight)], temperature=temperature, prior=prior
+        )
 
     return edge_silhouette, EdgeSilhouetteParams
+
+
+def _joint_twin(state_space: Any) -> Any:
+    from hand.state_space import StateSpace
+
+    return StateSpace.joint_space(state_space.joint_names, pose=state_space.pose)
 
 
 def _resampler(cls_name: str) -> Any:
@@ -319,7 +487,12 @@ def register_builtins(registry: Any) -> None:
     if "edge_silhouette" not in registry._entries["likelihood"]:
         factory, params = _edge_silhouette_entry()
         registry.register("likelihood", "edge_silhouette", factory, params_model=params,
-                          inject=("model", "state_space"))  # fmt: skip
+                          inject=("model", "state_space", "motion_model"))  # fmt: skip
+    add("prior", "heavy_tailed", _heavy_tailed)
+    add("update", "importance", _importance_update)
+    add("update", "tempered", _tempered_update)
+    add("update", "partitioned", _partitioned_update)
+    add("update", "annealed", _annealed_update)
     for name, cls in (
         ("multinomial", "MultinomialResampler"),
         ("stratified", "StratifiedResampler"),

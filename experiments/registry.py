@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 #: The plug-in roles, one per argument of :class:`smc.ParticleFilter`.
-ROLES: tuple[str, ...] = ("initial", "prior", "proposal", "likelihood", "resampler")
+ROLES: tuple[str, ...] = ("initial", "prior", "proposal", "likelihood", "resampler", "update")
 
 #: Constructor arguments the runner supplies itself (never read from the experiment file).
 CONTEXT_NAMES: tuple[str, ...] = (

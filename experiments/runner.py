@@ -245,7 +245,7 @@ def build_filter(
         ctx._values["motion_model"] = motion
     plugins = {
         role: reg.build(role, getattr(method, role).name, getattr(method, role).params, ctx)
-        for role in ("initial", "prior", "proposal", "likelihood", "resampler")
+        for role in ("initial", "prior", "proposal", "likelihood", "resampler", "update")
     }
     pf = smc.ParticleFilter(
         initial=plugins["initial"],
@@ -253,6 +253,7 @@ def build_filter(
         proposal=plugins["proposal"],
         likelihood=plugins["likelihood"],
         resampler=plugins["resampler"],
+        update=plugins["update"],
         n_particles=method.n_particles,
         weighting=method.weighting,
         ess_threshold=method.ess_threshold,

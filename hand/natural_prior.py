@@ -1,0 +1,162 @@
+"""The natural-motion model as a soft prior over hand configurations.
+
+The configuration space confines a tracker to the learned PCA subspace, and real hands lie
+a median 4.6 degrees RMS off it (more for other people and gloves). As a *soft* prior the
+same model guides the search without confining it: probabilistic PCA (Tipping & Bishop
+1999) turns the learned mean, the ``k`` retained axes and their variances, and the mean
+variance of the discarded axes into a full Gaussian over the 20 joint angles,
+
+    C = P^T diag(lambda_1..k) P + sigma_r^2 (I - P^T P),
+
+which is wide along natural synergies and narrow (``sigma_r``) off them, but nowhere zero.
+:class:`NaturalPosePrior` scores states by ``w log N(theta; mu, C)``: added to the image
+log likelihood it makes the filter's target ``prod_t p(x_t | x_{t-1}) pi(x_t)^w p(z_t |
+x_t)``, the random-walk dynamics reweighted towards natural hands at every frame (a
+Feynman-Kac potential). It resolves the cardboard model's ambiguities (a finger folded back
+past 90 degrees projects much like a slightly bent one) in favour of the natural reading.
+
+For partitioned sampling the quadratic form splits exactly into ordered parts: part ``j``
+is the conditional term of group ``j`` given the groups before it,
+``-w/2 (u_j^T L_jj u_j + 2 sum_{i<j} u_j^T L_ji u_i)`` with ``u = theta - mu`` and
+``L = C^-1``; the parts sum to the full log density.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["NaturalPosePrior", "ppca_covariance"]
+
+LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def ppca_covariance(model: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Mean ``(J,)`` and probabilistic-PCA covariance ``(J, J)`` of a natural-motion model.
+
+    Parameters
+    ----------
+    model
+        A :class:`hand.NaturalMotionModel` (its ``mean``, ``components (k, J)``,
+        ``component_variances (k,)`` and ``all_variances (J,)``).
+
+    Examples
+    --------
+    >>> from hand import NaturalMotionModel
+    >>> mean, cov = ppca_covariance(NaturalMotionModel.default())
+    >>> mean.shape, cov.shape, bool(np.all(np.linalg.eigvalsh(cov) > 0))
+    ((20,), (20, 20), True)
+    """
+    p = np.asarray(model.components, dtype=float)
+    lam = np.asarray(model.component_variances, dtype=float)
+    rest = np.asarray(model.all_variances, dtype=float)[p.shape[0] :]
+    j = p.shape[1]
+    resid = float(rest.mean()) if rest.size else float(lam.min()) * 1e-2
+    cov = p.T @ np.diag(lam) @ p + resid * (np.eye(j) - p.T @ p)
+    return np.asarray(model.mean, dtype=float).copy(), 0.5 * (cov + cov.T)
+
+
+class NaturalPosePrior:
+    """``w log N(theta; mu, C)`` over the joint angles of tracker states, with ordered parts.
+
+    Parameters
+    ----------
+    state_space
+        The tracker's :class:`hand.state_space.StateSpace` (joint or configuration space;
+        states are mapped to joint angles first).
+    mean, cov
+        ``(J,)`` and ``(J, J)``: the Gaussian over the joint angles (e.g.
+        :func:`ppca_covariance`).
+    weight
+        ``w >= 0``, the prior's weight in log space (0 switches it off).
+    groups
+        Ordered groups of joint indices for :meth:`log_density_parts` (default: one part).
+
+    Examples
+    --------
+    >>> from hand import NaturalMotionModel
+    >>> from hand.state_space import StateSpace
+    >>> mm = NaturalMotionModel.default()
+    >>> prior = NaturalPosePrior(StateSpace.joint_space(mm.joint_names), *ppca_covariance(mm))
+    >>> natural = np.concatenate([[0.0, 0.0], mm.mean])
+    >>> folded = natural.copy(); folded[6] = 120.0  # index MCP folded back
+    >>> bool(prior.log_density(natural[None])[0] > prior.log_density(folded[None])[0])
+    True
+    """
+
+    def __init__(
+        self,
+        state_space: Any,
+        mean: np.ndarray,
+        cov: np.ndarray,
+        weight: float = 1.0,
+        groups: Sequence[Sequence[int]] | None = None,
+    ) -> None:
+        j = state_space.n_joints
+        mu = np.asarray(mean, dtype=float).reshape(-1)
+        c = np.asarray(cov, dtype=float)
+        if mu.shape != (j,) or not np.all(np.isfinite(mu)):
+            raise ValueError(f"mean must be a finite ({j},) vector, got shape {mu.shape}")
+        if c.shape != (j, j) or not np.all(np.isfinite(c)):
+            raise ValueError(f"cov must be a finite ({j}, {j}) matrix, got shape {c.shape}")
+        try:
+            chol = np.linalg.cholesky(c)
+        except np.linalg.LinAlgError:
+            raise ValueError("cov must be symmetric positive definite") from None
+        if not (np.isfinite(weight) and weight >= 0):
+            raise ValueError(f"weight must be a finite number >= 0, got {weight}")
+        self.state_space = state_space
+        self.mean = mu
+        self.cov = c
+        self.weight = float(weight)
+        self.precision = np.linalg.inv(c)
+        self._log_norm = -0.5 * j * LOG_2PI - float(np.log(np.diag(chol)).sum())
+        if groups is None:
+            groups = [list(range(j))]
+        self.groups = [np.asarray(list(g), dtype=np.int64) for g in groups]
+        seen = np.concatenate(self.groups) if self.groups else np.zeros(0, dtype=np.int64)
+        if seen.size and (seen.min() < 0 or seen.max() >= j):
+            raise ValueError(f"groups must hold joint indices in [0, {j})")
+        if np.unique(seen).size != seen.size:
+            raise ValueError("groups must not share joints")
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
+    def _u(self, states: np.ndarray) -> np.ndarray:
+        x = np.asarray(states, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.state_space.dim:
+            raise ValueError(f"states must be (N, {self.state_space.dim}), got shape {x.shape}")
+        theta, _ = self.state_space.to_render(x) if self.state_space.pose != "none" else (
+            self.state_space.articulation_to_joint_angles(x), None)  # fmt: skip
+        return theta - self.mean
+
+    def log_density(self, states: np.ndarray) -> np.ndarray:
+        """``w log N(theta(x); mu, C)`` for every state, ``(N,)``."""
+        u = self._u(states)
+        q = np.einsum("ni,ij,nj->n", u, self.precision, u)
+        return self.weight * (self._log_norm - 0.5 * q)
+
+    def log_density_parts(self, states: np.ndarray) -> np.ndarray:
+        """``(N, K)`` ordered conditional parts (the normaliser in part 0); rows sum to
+        :meth:`log_density` when the groups cover every joint."""
+        u = self._u(states)
+        out = np.zeros((u.shape[0], len(self.groups)))
+        done = np.zeros(0, dtype=np.int64)
+        for k, g in enumerate(self.groups):
+            if g.size:
+                ug = u[:, g]
+                q = np.einsum("ni,ij,nj->n", ug, self.precision[np.ix_(g, g)], ug)
+                if done.size:
+                    q += 2.0 * np.einsum(
+                        "ni,ij,nj->n", ug, self.precision[np.ix_(g, done)], u[:, done]
+                    )
+                out[:, k] = -0.5 * self.weight * q
+                done = np.concatenate([done, g])
+        if out.shape[1]:
+            out[:, 0] += self.weight * self._log_norm
+        return out
