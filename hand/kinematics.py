@@ -30,6 +30,7 @@ import networkx as nx
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from hand._kernels import project_kernel
 from hand.spec import ArticulatedSpec
 
 __all__ = ["ArticulatedModel", "Projection"]
@@ -218,6 +219,20 @@ class ArticulatedModel:
             )
         self._links: tuple[_Link, ...] = tuple(links)
         self.parents = np.array([lk.parent for lk in links], dtype=int)
+        # the compiled links, as arrays for hand._kernels.project_kernel
+        joints = [jt for lk in links for jt in lk.joints]
+        self._arrays = (
+            self.parents.astype(np.int64),
+            np.array([lk.offset for lk in links], dtype=float).reshape(-1, 3),
+            np.array([lk.rest for lk in links], dtype=float).reshape(-1, 3, 3),
+            np.cumsum([0] + [len(lk.joints) for lk in links]).astype(np.int64),
+            np.array([jt.column for jt in joints], dtype=np.int64),
+            np.array([jt.K for jt in joints], dtype=float).reshape(-1, 3, 3),
+            np.array([jt.K2 for jt in joints], dtype=float).reshape(-1, 3, 3),
+            np.array([lk.length for lk in links], dtype=float),
+            np.array([lk.half_base for lk in links], dtype=float),
+            np.array([lk.half_tip for lk in links], dtype=float),
+        )
 
     # ------------------------------------------------------------------ properties
     @property
@@ -311,51 +326,18 @@ class ArticulatedModel:
         """
         q = self.clip(joint_angles) if clip else self._angles(joint_angles)
         n = q.shape[0]
-        tx, ty, rot, scale = self._pose(pose, n)
+        tx, ty, rot, scale = (np.ascontiguousarray(v) for v in self._pose(pose, n))
         th = np.radians(q)
-        sin_t, cos_t = np.sin(th), np.cos(th)
-        L = self.n_links
-        frames: list[np.ndarray] = [None] * L  # type: ignore[list-item]
-        bases: list[np.ndarray] = [None] * L  # type: ignore[list-item]
-        pts = np.empty((n, L, 6, 3))  # base, tip, 4 corners in model coordinates
-        for i, lk in enumerate(self._links):
-            if lk.parent < 0:
-                base = np.broadcast_to(lk.offset, (n, 3))
-                R = np.broadcast_to(lk.rest, (n, 3, 3))
-            else:
-                Rp = frames[lk.parent]
-                base = bases[lk.parent] + Rp @ lk.offset
-                R = Rp @ lk.rest
-            for jt in lk.joints:
-                # R @ (I + sin K + (1 - cos) K^2): Rodrigues, vectorised over poses.
-                s = sin_t[:, jt.column, None, None]
-                c = cos_t[:, jt.column, None, None]
-                R = R + s * (R @ jt.K) + (1.0 - c) * (R @ jt.K2)
-            frames[i] = R
-            bases[i] = base
-            u, v = R[:, :, 0], R[:, :, 1]
-            tip = base + lk.length * u
-            pts[:, i, 0] = base
-            pts[:, i, 1] = tip
-            pts[:, i, 2] = base + lk.half_base * v
-            pts[:, i, 3] = base - lk.half_base * v
-            pts[:, i, 4] = tip - lk.half_tip * v
-            pts[:, i, 5] = tip + lk.half_tip * v
-        facing = np.stack([frames[i][:, 2, 2] for i in range(L)], axis=1)
-        # model (u, v, w) -> image: x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
-        cr, sr = np.cos(rot)[:, None, None], np.sin(rot)[:, None, None]
-        k = scale[:, None, None]
-        pu, pv = pts[..., 0], pts[..., 1]
-        x = tx[:, None, None] + k * (-sr * pu - cr * pv)
-        y = ty[:, None, None] + k * (-cr * pu + sr * pv)
-        img = np.stack([x, y], axis=-1)
-        depth = 0.5 * scale[:, None] * (pts[:, :, 0, 2] + pts[:, :, 1, 2])
+        # one compiled loop over poses (hand._kernels): Rodrigues per joint, the camera map
+        quads, base, tip, depth, facing = project_kernel(
+            np.sin(th), np.cos(th), tx, ty, rot, scale, *self._arrays
+        )
         return Projection(
-            quads=img[:, :, 2:6],
+            quads=quads,
             front=facing > 0,
             depth=depth,
-            base=img[:, :, 0],
-            tip=img[:, :, 1],
+            base=base,
+            tip=tip,
             facing=facing,
             link_names=self.link_names,
             end_effectors=self.end_effectors,

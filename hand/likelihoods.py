@@ -81,6 +81,7 @@ moved off the silhouette costs ``2 c`` per pixel it uncovers, whatever the total
 from __future__ import annotations
 
 import math
+import threading
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -89,6 +90,7 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
+from hand import _kernels
 from hand.state_space import StateSpace
 
 __all__ = [
@@ -100,6 +102,7 @@ __all__ = [
 ]
 
 _LATERALS = ((0, 3), (1, 2))  # quad corner pairs (start, end) of the two laterals
+_NO_IMAGE = np.zeros((0, 0))  # "no silhouette to read" for hand._kernels.silhouette_kernel
 
 
 # ---------------------------------------------------------------------------------- geometry
@@ -129,51 +132,6 @@ def line_taps(angle: float, window: float, sigma: float) -> tuple[np.ndarray, ..
             dy.append(oy)
             w.append(math.exp(-(z * z) / (2.0 * sigma * sigma)))
     return np.array(dx, dtype=np.int64), np.array(dy, dtype=np.int64), np.array(w)
-
-
-_PAIRWISE_BLOCK = 128  # numpy's pairwise-summation block (PW_BLOCKSIZE)
-
-
-def _row_sum(cols: list[np.ndarray]) -> np.ndarray:
-    """``np.stack(cols, axis=1).sum(axis=1)`` bit for bit, from the columns.
-
-    numpy sums a contiguous row of ``t <= 128`` doubles sequentially from 0 when ``t < 8``,
-    else into 8 interleaved accumulators combined as ``((r0+r1)+(r2+r3))+((r4+r5)+(r6+r7))``
-    and then adds the remaining ``t % 8`` values in order; this repeats those additions.
-    The columns are used as scratch space (overwritten).
-    """
-    t = len(cols)
-    if t < 8:
-        out = cols[0]
-        out += 0.0  # numpy's sequential sum starts from 0.0
-        for c in cols[1:]:
-            out += c
-        return out
-    acc = cols[:8]
-    i = 8
-    while i < t - t % 8:
-        for k in range(8):
-            acc[k] += cols[i + k]
-        i += 8
-    for k in (0, 2, 4, 6):
-        acc[k] += acc[k + 1]
-    acc[0] += acc[2]
-    acc[4] += acc[6]
-    out = acc[0]
-    out += acc[4]
-    for c in cols[i:]:
-        out += c
-    return out
-
-
-def _combine(quads: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Linear combinations of the corners: ``quads (N, L, 4, 2)``, ``weights (S, 4)`` ->
-    ``x, y`` each ``(N, L, S)`` (one matrix product per coordinate)."""
-    n, l = quads.shape[:2]
-    flat = quads.reshape(n * l, 4, 2)
-    x = np.ascontiguousarray(flat[:, :, 0]) @ weights.T
-    y = np.ascontiguousarray(flat[:, :, 1]) @ weights.T
-    return x.reshape(n, l, -1), y.reshape(n, l, -1)
 
 
 def _clip_interval_scalar(
@@ -214,25 +172,6 @@ def _clip_interval_scalar(
     return lo, hi, empty
 
 
-def _weighted(weights: np.ndarray, values: list[np.ndarray]) -> np.ndarray:
-    """``sum_c weights[c] * values[c]`` over the nonzero weights, in corner order."""
-    out = None
-    for c in np.flatnonzero(weights):
-        w = weights[c]
-        if out is None:
-            out = values[c] if w == 1.0 else w * values[c]
-        else:
-            out = out + (values[c] if w == 1.0 else w * values[c])
-    return out
-
-
-def _fraction_range(lo: np.ndarray, hi: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Indices ``k`` with ``lo < (k + 0.5) / n < hi``: ``k_lo..k_hi`` (possibly empty)."""
-    k_lo = np.floor(lo * n - 0.5) + 1.0
-    k_hi = np.ceil(hi * n - 0.5) - 1.0
-    return np.clip(k_lo, 0.0, float(n)), np.clip(k_hi, -1.0, n - 1.0)
-
-
 def _owns(depth: np.ndarray, l: int, l2: int) -> bool:
     return bool(depth[l2] > depth[l] or (depth[l2] == depth[l] and l2 > l))
 
@@ -268,15 +207,15 @@ class ProjectedStates:
     Point sets are organised in *lines*: each link carries ``n_lines`` segments ``a -> b``
     with ``n_per`` points at fractions ``(k + 0.5) / n_per`` along each (the laterals' sample
     points; the rows of a patch's quadrature grid). That structure lets the coverage test
-    find, per covering pair, the candidate points of a line by clipping the segment to the
-    covering patch's bounding box (a slab test), instead of testing every point.
+    clip, per covering pair, each segment to the covering patch once and mark the run of
+    points inside, instead of testing every point.
 
     Attributes
     ----------
     projection
         The :class:`hand.kinematics.Projection` of the N states.
     cache
-        Per-batch memo (covering pairs, boxes, edge lines, term points), shared by terms.
+        Per-batch memo (contiguous geometry, covering pairs), shared by terms.
     """
 
     projection: Any
@@ -295,13 +234,17 @@ class ProjectedStates:
             Any hashable name.
         x, y
             ``(N, L, n_lines, n_per)`` point coordinates: point ``k`` of line ``j`` of a link
-            lies at fraction ``(k + 0.5) / n_per`` of the segment ``a_j -> b_j``.
+            lies at fraction ``(k + 0.5) / n_per`` of the segment ``a_j -> b_j``. Only their
+            shape is used: coverage follows from the corner weights and the fractions.
         a_weights, b_weights
             ``(n_lines, 4)``: the segment ends as weights of the link's quad corners,
             ``a_j = sum_c a_weights[j, c] corner_c`` (the same for every link).
         """
+        self._add_lines(key, np.shape(x), a_weights, b_weights)
+
+    def _add_lines(self, key: Any, shape: tuple, a_weights: np.ndarray, b_weights: np.ndarray):
         if key not in self._points:
-            self._points[key] = (x, y, np.asarray(a_weights, float), np.asarray(b_weights, float))
+            self._points[key] = (tuple(shape), _weights(a_weights), _weights(b_weights))
 
     def hidden(self, key: Any) -> np.ndarray:
         """Coverage ``(N, L, n_lines, n_per)`` of the point set registered under ``key``.
@@ -312,8 +255,7 @@ class ProjectedStates:
             if key not in self._points:
                 raise KeyError(f"no point set registered under {key!r}")
             todo = [k for k in self._points if k not in self._hidden]
-            sets = [self._points[k] for k in todo]
-            for k, out in zip(todo, self.covered(sets), strict=True):
+            for k, out in zip(todo, self._covered([self._points[k] for k in todo]), strict=True):
                 self._hidden[k] = out
         return self._hidden[key]
 
@@ -322,53 +264,25 @@ class ProjectedStates:
         """Number of hypotheses N."""
         return int(self.projection.quads.shape[0])
 
-    def _corners(self) -> tuple[np.ndarray, np.ndarray]:
-        """Quad corners as two ``(4, N*L)`` arrays (x, y): long contiguous rows."""
-        if "corners" not in self.cache:
-            q = self.projection.quads
-            nl = q.shape[0] * q.shape[1]
-            flat = q.reshape(nl, 4, 2)
-            self.cache["corners"] = (
-                np.ascontiguousarray(flat[:, :, 0].T),
-                np.ascontiguousarray(flat[:, :, 1].T),
+    def geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """``quads (N, L, 4, 2)`` and ``depth (N, L)`` as contiguous float64 (memoised)."""
+        if "geometry" not in self.cache:
+            self.cache["geometry"] = (
+                np.ascontiguousarray(self.projection.quads, dtype=np.float64),
+                np.ascontiguousarray(self.projection.depth, dtype=np.float64),
             )
-        return self.cache["corners"]
+        return self.cache["geometry"]
 
     def covering_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(n, l, l2)`` index arrays: link ``l2`` owns pixels over ``l`` and their boxes meet.
 
-        Ownership follows the renderer: nearer (larger depth), or as near and later.
+        Ownership follows the renderer: nearer (larger depth), or as near and later. Ordered
+        by ``l``, then ``l2``, then ``n``.
         """
         if "pairs" not in self.cache:
-            nn, nlk = self.projection.quads.shape[:2]
-            cx, cy = self._corners()
-            # (L, N) layouts so every broadcast below runs over long contiguous N rows
-            x0, x1 = (v.reshape(nn, nlk).T for v in (cx.min(0), cx.max(0)))
-            y0, y1 = (v.reshape(nn, nlk).T for v in (cy.min(0), cy.max(0)))
-            meet = (x0[:, None] <= x1[None, :]) & (x0[None, :] <= x1[:, None])
-            meet &= (y0[:, None] <= y1[None, :]) & (y0[None, :] <= y1[:, None])
-            d = np.ascontiguousarray(self.projection.depth.T)  # (L, N)
-            idx = np.arange(nlk)
-            later = (idx[None, :] > idx[:, None])[:, :, None]
-            meet &= (d[None, :] > d[:, None]) | ((d[None, :] == d[:, None]) & later)
-            l, l2, n = np.nonzero(meet)
+            l, l2, n = np.nonzero(_kernels.covering_pairs_kernel(*self.geometry()))
             self.cache["pairs"] = (n, l, l2)
         return self.cache["pairs"]
-
-    def _lines(self) -> tuple[np.ndarray, ...]:
-        """Oriented edge-line coefficients ``A, B, C``, each ``(4, N*L)`` (row = quad edge).
-
-        ``A x + B y + C`` is the cross product ``(q1 - q0) x (p - q0)`` of edge ``q0 -> q1``
-        times the quad's orientation sign: positive on all four edges = strictly inside, and a
-        degenerate (zero-area) quad contains nothing.
-        """
-        if "lines" not in self.cache:
-            x, y = self._corners()
-            xn, yn = x[[1, 2, 3, 0]], y[[1, 2, 3, 0]]
-            ex, ey = xn - x, yn - y
-            sign = np.sign((x * yn - xn * y).sum(axis=0))
-            self.cache["lines"] = (-ey * sign, ex * sign, (ey * x - ex * y) * sign)
-        return self.cache["lines"]
 
     def covered(self, sets: Sequence[tuple[np.ndarray, ...]]) -> list[np.ndarray]:
         """Coverage of line-organised point sets ``(x, y, a_weights, b_weights)``.
@@ -378,73 +292,50 @@ class ProjectedStates:
         clipped to the convex quad, Cyrus-Beck). The clipping works on the edge functions of
         the covering quad evaluated at the 4 corners of the covered one (the segment ends are
         corner combinations, and the edge functions are affine); a pair whose corners all lie
-        outside one edge is rejected at once. Only covered points are expanded.
+        outside one edge is rejected at once, and only pairs whose bounding boxes meet are
+        clipped (one compiled loop over hypotheses and link pairs, ``hand._kernels``).
 
         Returns
         -------
         list of ndarray
-            One ``(N, L, n_lines, n_per)`` bool array per set.
+            One ``(N, L, n_lines, n_per)`` bool array per set (only ``x``'s shape is used).
         """
-        outs = [np.zeros(x.shape, dtype=bool) for x, *_ in sets]
-        n, l, l2 = self.covering_pairs()
-        if n.size == 0 or not sets:
-            return outs
-        nlk = sets[0][0].shape[1]
-        own = n * nlk + l  # flat (pose, link) rows
-        cov = n * nlk + l2
-        qx, qy = self._corners()
-        cx, cy = qx[:, own], qy[:, own]  # (4 corners, P)
-        # edge functions of the covering quad at the covered quad's corners: kk[e][c] (P,)
-        kk = []
-        outside = np.zeros(own.shape, dtype=bool)
-        for la, lb, lc in zip(*self._lines(), strict=True):
-            la, lb, lc = la[cov], lb[cov], lc[cov]
-            row = [la * cx[c] + lb * cy[c] + lc for c in range(4)]
-            outside |= np.maximum(np.maximum(row[0], row[1]), np.maximum(row[2], row[3])) <= 0
-            kk.append(row)
-        keep = np.flatnonzero(~outside)
-        if keep.size == 0:
-            return outs
-        if keep.size < own.size:
-            kk = [[v[keep] for v in row] for row in kk]
-            own = own[keep]
-        aw = np.concatenate([s[2] for s in sets])  # (J, 4)
-        bw = np.concatenate([s[3] for s in sets])
-        # Work with nlo = -lo: for slope >= 0 the bound is f > -ca / slope, i.e. nlo =
-        # min(nlo, ca / slope); slope == 0 then gives +inf (no bound), -inf (ca < 0: empty)
-        # or NaN (ca == 0, the segment on the edge line: empty, flagged after the loop).
-        nlo = np.zeros((aw.shape[0], keep.size))
-        hi = np.ones_like(nlo)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for j in range(aw.shape[0]):
-                for e in range(4):
-                    ca = _weighted(aw[j], kk[e])
-                    cb = _weighted(bw[j], kk[e])
-                    slope = cb - ca
-                    r = ca / slope
-                    up = slope < 0
-                    np.minimum(nlo[j], np.where(up, np.inf, r), out=nlo[j])
-                    np.minimum(hi[j], np.where(up, -r, np.inf), out=hi[j])
-        empty = np.isnan(nlo)
-        lo = -nlo
-        row = 0
-        for (x, *_), out in zip(sets, outs, strict=True):
-            n_lines, n_per = x.shape[2:]
-            sl = slice(row, row + n_lines)
-            row += n_lines
-            k_lo, k_hi = _fraction_range(lo[sl], hi[sl], n_per)
-            k_lo = np.where(empty[sl], 0.0, k_lo)  # no NaN / inf reaches the integer cast
-            count = np.where(empty[sl], 0.0, np.maximum(k_hi - k_lo + 1.0, 0.0))
-            count = count.T.astype(np.int64).ravel()  # (P', n_lines) order
-            total = int(count.sum())
-            if total == 0:
-                continue
-            seg = np.repeat(np.arange(count.size), count)
-            start = np.cumsum(count) - count
-            k = np.arange(total) - start[seg] + k_lo.T.ravel().astype(np.int64)[seg]
-            flat = (own[seg // n_lines] * n_lines + seg % n_lines) * n_per + k
-            out.reshape(-1)[flat] = True
-        return outs
+        return self._covered([(np.shape(x), _weights(a), _weights(b)) for x, _, a, b in sets])
+
+    def _covered(self, sets: list[tuple[tuple, np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+        if not sets:
+            return []
+        quads, depth = self.geometry()
+        n, n_links = quads.shape[:2]
+        for shape, aw, _ in sets:
+            if len(shape) != 4 or shape[:2] != (n, n_links) or shape[2] != aw.shape[0]:
+                raise ValueError(
+                    f"a point set of shape {shape} does not fit {n} hypotheses of {n_links} "
+                    f"links with {aw.shape[0]} lines"
+                )
+        sizes = [int(np.prod(shape)) for shape, _, _ in sets]
+        offset = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        line_set = np.concatenate([np.full(s[1].shape[0], i) for i, s in enumerate(sets)])
+        line_row = np.concatenate([np.arange(s[1].shape[0]) for s in sets])
+        aw = np.concatenate([s[1] for s in sets])
+        bw = np.concatenate([s[2] for s in sets])
+        convex = bool(
+            np.all(aw >= 0) and np.all(bw >= 0) and np.all(aw.sum(1) > 0) and np.all(bw.sum(1) > 0)
+        )
+        flat = _kernels.covered_kernel(
+            quads, depth, aw, bw, line_set.astype(np.int64), line_row.astype(np.int64), offset,
+            np.array([s[0][2] for s in sets], dtype=np.int64),
+            np.array([s[0][3] for s in sets], dtype=np.int64), convex,
+        )  # fmt: skip
+        ends = zip(offset[:-1], offset[1:], sets, strict=True)
+        return [flat[a:b].reshape(s[0]) for a, b, s in ends]
+
+
+def _weights(w: np.ndarray) -> np.ndarray:
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    if w.ndim != 2 or w.shape[1] != 4:
+        raise ValueError(f"line end weights must have shape (n_lines, 4), got {w.shape}")
+    return w
 
 
 class _ProjectedLikelihood(ABC):
@@ -501,6 +392,21 @@ def _image_field(observation: Any, name: str) -> np.ndarray:
     if a.ndim != 2:
         raise ValueError(f"observation.{name} must be a 2-D (H, W) image, got shape {a.shape}")
     return a
+
+
+def _blur(img: np.ndarray, sigma: float) -> np.ndarray:
+    """``gaussian_filter(img, sigma, mode="constant")`` bit for bit, filtering only the
+    bounding box of the nonzero pixels grown by the kernel's radius: outside it the result
+    is exactly 0, and inside it every tap reads the same values (zeros beyond the box)."""
+    rows, cols = np.flatnonzero(img.any(axis=1)), np.flatnonzero(img.any(axis=0))
+    if rows.size == 0:
+        return np.zeros_like(img)
+    r = int(4.0 * sigma + 0.5)  # scipy's radius for its default truncate=4.0
+    y0, y1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, img.shape[0])
+    x0, x1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, img.shape[1])
+    out = np.zeros(img.shape)
+    out[y0:y1, x0:x1] = gaussian_filter(img[y0:y1, x0:x1], sigma, mode="constant")
+    return out
 
 
 def _obs_cache(observation: Any) -> dict:
@@ -604,12 +510,6 @@ class EdgeLikelihood(_ProjectedLikelihood):
             self._gain_times_lambda = 1.0 / (q * math.sqrt(2.0 * math.pi) * self.sigma_e)
             self.offset = 0.0
         self._fractions = (np.arange(self.n_samples) + 0.5) / self.n_samples
-        # corner weights of the 2K sample points: (1 - f) start + f end on each lateral
-        wts = np.zeros((2, self.n_samples, 4))
-        for lat, (a, b) in enumerate(_LATERALS):
-            wts[lat, :, a] = 1.0 - self._fractions
-            wts[lat, :, b] = self._fractions
-        self._weights = wts.reshape(2 * self.n_samples, 4)
         eye = np.eye(4)
         self._line_a = eye[[a for a, _ in _LATERALS]]
         self._line_b = eye[[b for _, b in _LATERALS]]
@@ -619,7 +519,34 @@ class EdgeLikelihood(_ProjectedLikelihood):
         ]
         self._tap_total = sum(dx.size for dx, _, _ in self._taps)
         self._tap_max = max(dx.size for dx, _, _ in self._taps)
-        self._tap_table: tuple | None = None
+        # the taps as padded (n_orient, T) arrays for the kernels, tap_n[o] of them each
+        t_max = self._tap_max
+        dx_a = np.zeros((self.n_orient, t_max), dtype=np.int64)
+        dy_a = np.zeros((self.n_orient, t_max), dtype=np.int64)
+        wt_a = np.zeros((self.n_orient, t_max))
+        for o, (dx, dy, wt) in enumerate(self._taps):
+            dx_a[o, : dx.size], dy_a[o, : dx.size], wt_a[o, : dx.size] = dx, dy, wt
+        n_taps = np.array([dx.size for dx, _, _ in self._taps], dtype=np.int64)
+        self._tap_arrays = (dx_a, dy_a, wt_a, n_taps)
+        self._tap_offset: dict[int, np.ndarray] = {}
+        self._kernel_lateral_args = (
+            np.array([a for a, _ in _LATERALS], dtype=np.int64),
+            np.array([b for _, b in _LATERALS], dtype=np.int64),
+            np.ascontiguousarray(self._fractions),
+            math.pi / self.n_orient,
+            self.n_orient,
+            self.min_length,
+        )
+        self._scratch = threading.local()  # the lazily filled log-response table
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_scratch"]  # per-thread scratch space: not copied or pickled
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._scratch = threading.local()
 
     def clutter_density(self, observation: Any) -> float:
         """``lambda``: the fixed clutter density, or (``"auto"``) the observation's fraction
@@ -646,9 +573,10 @@ class EdgeLikelihood(_ProjectedLikelihood):
         """``(n_orient, H, W)``: for a point in each pixel, ``sum_m exp(-z_m^2 / 2 sigma_e^2)``.
 
         The Gaussian-weighted count of edge pixels on the point's search line; ``log p_k =
-        log(1 + gain * response)``. Memoised in ``observation.cache``. Built by scattering
-        every edge pixel's contribution along each orientation's taps (``np.bincount``), so
-        the cost grows with the number of edge pixels, not the image size.
+        log(1 + gain * response)``. Memoised in ``observation.cache`` (``8 n_orient H W``
+        bytes: 9.8 MB at 320x240). Built by scattering every edge pixel's contribution along
+        each orientation's taps (a compiled loop), so the cost grows with the number of edge
+        pixels, not the image size.
         """
         cache = _obs_cache(observation)
         key = self._cache_key
@@ -657,54 +585,53 @@ class EdgeLikelihood(_ProjectedLikelihood):
         edges = _image_field(observation, "edges").astype(bool)
         h, w = edges.shape
         ey, ex = np.nonzero(edges)
-        out = np.empty((self.n_orient, h * w))
-        for o, (dx, dy, wt) in enumerate(self._taps):
-            # an edge at (ey, ex) is on the line of pixel (ey - dy, ex - dx) at offset z
-            ty = ey[:, None] - dy[None, :]
-            tx = ex[:, None] - dx[None, :]
-            ok = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
-            out[o] = np.bincount(
-                (ty * w + tx)[ok], weights=np.broadcast_to(wt, ty.shape)[ok], minlength=h * w
-            )
-        out = out.reshape(self.n_orient, h, w)
+        dx, dy, wt, n_taps = self._tap_arrays
+        out = _kernels.response_table_kernel(ey, ex, h, w, dx, dy, wt, n_taps)
         cache[key] = out
         return out
 
-    def _padded_edges(self, observation: Any) -> tuple[np.ndarray, int]:
-        """The edge map as float, zero-padded by the taps' reach (memoised), and the pad."""
+    def _padded_edges(self, observation: Any) -> tuple[np.ndarray, int, int]:
+        """The edge map as uint8, zero-padded by the taps' reach (memoised), the pad and the
+        number of edge pixels."""
         cache = _obs_cache(observation)
         key = ("EdgeLikelihood.padded", self.window)
         if key not in cache:
             edges = _image_field(observation, "edges").astype(bool)
             pad = int(math.ceil(self.window * math.sqrt(2.0))) + 1
-            e = np.zeros((edges.shape[0] + 2 * pad, edges.shape[1] + 2 * pad))
+            e = np.zeros((edges.shape[0] + 2 * pad, edges.shape[1] + 2 * pad), dtype=np.uint8)
             e[pad:-pad, pad:-pad] = edges
             cache[key] = (e, pad, int(edges.sum()))
         return cache[key]
 
-    def _direct(
-        self, observation: Any, o: np.ndarray, py: np.ndarray, px: np.ndarray
-    ) -> np.ndarray:
-        """:meth:`response` at a few query pixels, summed along their lines directly."""
-        e, pad, _ = self._padded_edges(observation)
-        wp = e.shape[1]
-        if self._tap_table is None or self._tap_table[0] != wp:
-            t_max = max(dx.size for dx, _, _ in self._taps)
-            off = np.zeros((self.n_orient, t_max), dtype=np.int64)
-            g = np.zeros((self.n_orient, t_max))
-            for i, (dx, dy, wt) in enumerate(self._taps):
-                off[i, : dx.size] = dy * wp + dx
-                g[i, : dx.size] = wt
-            # per-tap columns (t_max, n_orient): one 1-D gather per tap below
-            self._tap_table = (wp, off, g, np.ascontiguousarray(off.T), np.ascontiguousarray(g.T))
-        _, off, g, off_t, g_t = self._tap_table
-        base = (py + pad) * wp + (px + pad)
-        if off.shape[1] > _PAIRWISE_BLOCK:
-            return (e.ravel()[base[:, None] + off[o]] * g[o]).sum(axis=1)
-        # Column by column, without the (m, t_max) temporaries; _row_sum adds the columns in
-        # the order numpy's row sum (pairwise summation) uses, so the result is bit-identical.
-        ef = e.ravel()
-        return _row_sum([ef[base + off_t[j][o]] * g_t[j][o] for j in range(off.shape[1])])
+    def _tap_offsets(self, width: int) -> np.ndarray:
+        """``(n_orient, T)`` flat offsets of the taps in an image ``width`` pixels wide."""
+        if width not in self._tap_offset:
+            dx, dy, _, _ = self._tap_arrays
+            self._tap_offset[width] = np.ascontiguousarray(dy * width + dx)
+        return self._tap_offset[width]
+
+    def _log_table(self, observation: Any, gain: float) -> tuple[np.ndarray, np.ndarray]:
+        """``log(1 + gain * response)`` of every pixel and orientation of ``observation``,
+        filled in lazily by :func:`hand._kernels.edge_kernel` (``filled`` marks the computed
+        entries).
+
+        The arrays are scratch space of this likelihood (one pair per thread), re-used from
+        frame to frame: a new frame (told by a token kept in ``observation.cache``) or gain
+        only clears ``filled``. So a cached observation keeps no table, and a frame's first
+        hypotheses do not pay for fresh memory pages.
+        """
+        token = _obs_cache(observation).setdefault("EdgeLikelihood.frame", object())
+        h, w = _image_field(observation, "edges").shape
+        shape = (self.n_orient, h, w)
+        local = self._scratch
+        state = getattr(local, "state", None)
+        if state is None or state[2].shape != shape:
+            state = local.state = [None, None, np.empty(shape), np.zeros(shape, np.uint8)]
+        if state[0] is not token or state[1] != gain:
+            if state[0] is not None:
+                state[3].fill(0)
+            state[0], state[1] = token, gain
+        return state[2], state[3]
 
     def response_at(
         self,
@@ -716,29 +643,21 @@ class EdgeLikelihood(_ProjectedLikelihood):
     ) -> np.ndarray:
         """:meth:`response` at query pixels ``(o, py, px)`` (in-image), shape of ``o``.
 
-        Reads the memoised full array when there is one; for few queries (fewer tap reads
-        than building the array would take) sums along the lines directly instead. Where
-        ``valid`` is given and False the result is 0.
+        Reads the memoised full array when there is one, else sums along the queried lines
+        directly. Where ``valid`` is given and False the result is 0.
         """
+        o, py, px = np.broadcast_arrays(*(np.asarray(v, dtype=np.int64) for v in (o, py, px)))
+        sel = np.ones(o.shape, bool) if valid is None else np.asarray(valid, bool)
+        out = np.zeros(o.shape)
         cache = _obs_cache(observation)
-        if self._cache_key not in cache:
-            _, _, n_edges = self._padded_edges(observation)
-            h, w = _image_field(observation, "edges").shape
-            build = n_edges * self._tap_total + self.n_orient * h * w
-            m = o.size if valid is None else int(np.count_nonzero(valid))
-            if m * self._tap_max * 2 < build:
-                if valid is None:
-                    return self._direct(observation, o.ravel(), py.ravel(), px.ravel()).reshape(
-                        o.shape
-                    )
-                out = np.zeros(o.shape)
-                out[valid] = self._direct(observation, o[valid], py[valid], px[valid])
-                return out
-        resp = self.response(observation)
-        h, w = resp.shape[1:]
-        out = resp.ravel()[(o * h + py) * w + px]
-        if valid is not None:
-            out[~valid] = 0.0
+        if self._cache_key in cache:
+            out[sel] = cache[self._cache_key][o[sel], py[sel], px[sel]]
+        elif sel.any():
+            e, pad, _ = self._padded_edges(observation)
+            _, _, wt, n_taps = self._tap_arrays
+            out[sel] = _kernels.response_direct_kernel(
+                e, pad, self._tap_offsets(e.shape[1]), wt, n_taps, o[sel], py[sel], px[sel]
+            )
         return out
 
     @property
@@ -754,27 +673,13 @@ class EdgeLikelihood(_ProjectedLikelihood):
         1-2, ``(1 - f) start + f end``), orientation index ``(N, L, 2)``, ``long_enough
         (N, L, 2)``.
         """
-        n, l = quads.shape[:2]
-        k = self.n_samples
-        x, y = _combine(quads, self._weights)
-        starts = quads[:, :, [a for a, _ in _LATERALS]]  # (N, L, 2, 2)
-        vec = quads[:, :, [b for _, b in _LATERALS]] - starts
-        angle = np.arctan2(vec[..., 0], -vec[..., 1])  # normal of (dx, dy) is (-dy, dx)
-        orient = np.floor(angle / (math.pi / self.n_orient) + 0.5).astype(np.int64) % self.n_orient
-        long_enough = np.hypot(vec[..., 0], vec[..., 1]) >= self.min_length
-        return x.reshape(n, l, 2, k), y.reshape(n, l, 2, k), orient, long_enough
-
-    def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
-        key = ("edge_points", id(self))
-        if key not in batch.cache:
-            x, y, orient, ok = self.sample_points(batch.projection.quads)
-            batch.add_points(("edge", id(self)), x, y, *self.line_weights)
-            batch.cache[key] = (x, y, orient, ok)
-        return batch.cache[key]
+        quads = np.ascontiguousarray(quads, dtype=np.float64)
+        return _kernels.edge_points_kernel(quads, *self._kernel_lateral_args)
 
     def register_points(self, batch: ProjectedStates) -> None:
         """Register this term's sample points with ``batch`` (see ``ProjectedStates.hidden``)."""
-        self._points(batch)
+        n, l = batch.projection.quads.shape[:2]
+        batch._add_lines(("edge", id(self)), (n, l, 2, self.n_samples), *self.line_weights)
 
     def counted(
         self, batch: ProjectedStates, image_shape: tuple[int, int]
@@ -791,52 +696,49 @@ class EdgeLikelihood(_ProjectedLikelihood):
             image where invalid), the index into :meth:`response`.
         """
         h, w = image_shape
-        x, y, orient, ok = self._points(batch)
+        x, y, orient, ok = self.sample_points(batch.projection.quads)
+        self.register_points(batch)
         hidden = batch.hidden(("edge", id(self)))
         if self.links.size < x.shape[1]:  # a subset of the links is sampled
             sel = self.links
-            x, y, orient, ok, hidden = (
-                x[:, sel],
-                y[:, sel],
-                orient[:, sel],
-                ok[:, sel],
-                hidden[:, sel],
-            )
-        px = np.floor(x + 0.5).astype(np.int64)
-        py = np.floor(y + 0.5).astype(np.int64)
+            x, y, orient, ok = x[:, sel], y[:, sel], orient[:, sel], ok[:, sel]
+            hidden = hidden[:, sel]
+        px = np.floor(x + 0.5)
+        py = np.floor(y + 0.5)
         valid = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~hidden & ok[..., None]
         o = np.broadcast_to(orient[..., None], valid.shape)
-        return valid, o, np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)
+        px = np.clip(px, 0, w - 1).astype(np.int64)
+        py = np.clip(py, 0, h - 1).astype(np.int64)
+        return valid, o, py, px
 
-    def _point_terms(
-        self, batch: ProjectedStates, observation: Any
-    ) -> tuple[np.ndarray, np.ndarray]:
-        shape = _image_field(observation, "edges").shape
-        valid, o, py, px = self.counted(batch, shape)
-        vals = self.response_at(observation, o, py, px, valid)  # 0 where not valid
-        vals *= self.gain(observation)
-        np.log1p(vals, out=vals)  # log 1 = 0 where not valid
-        return vals, valid
+    def _link_terms(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
+        """``(N, L_sel)``: each sampled link's ``sum_k log p_k`` over its counted points."""
+        quads, _ = batch.geometry()
+        self.register_points(batch)
+        hidden = batch.hidden(("edge", id(self)))
+        gain = self.gain(observation)
+        e, pad, _ = self._padded_edges(observation)
+        _, _, wt, n_taps = self._tap_arrays
+        sums, counts = _kernels.edge_kernel(
+            quads, hidden, self.links, *self._kernel_lateral_args, gain,
+            *self._log_table(observation, gain), e, pad, self._tap_offsets(e.shape[1]), wt,
+            n_taps,
+        )  # fmt: skip
+        if self.offset:
+            sums += self.offset * counts
+        return sums
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Edge log likelihood ``(N,)`` of projected hypotheses."""
-        vals, valid = self._point_terms(batch, observation)
-        total = vals.sum(axis=(1, 2, 3))
-        if self.offset:
-            total += self.offset * np.count_nonzero(valid, axis=(1, 2, 3))
-        return total
+        return self._link_terms(batch, observation).sum(axis=1)
 
     def log_likelihood_links(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Per-link edge log likelihood ``(N, L)`` (all links; unsampled links are 0).
 
-        The row sums equal :meth:`log_likelihood_projected` up to float summation order;
-        occlusion is decided in the full hypothesis (a point hidden by another link's patch
-        counts 0 for its own link).
+        The row sums equal :meth:`log_likelihood_projected`; occlusion is decided in the full
+        hypothesis (a point hidden by another link's patch counts 0 for its own link).
         """
-        vals, valid = self._point_terms(batch, observation)
-        per = vals.sum(axis=(2, 3))
-        if self.offset:
-            per += self.offset * np.count_nonzero(valid, axis=(2, 3))
+        per = self._link_terms(batch, observation)
         n_links = batch.projection.quads.shape[1]
         if per.shape[1] == n_links:
             return per
@@ -966,44 +868,27 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
 
         Bilinear map ``P(u, v) = (1-u)((1-v) c0 + v c1) + u((1-v) c3 + v c2)`` (u along the
         link, v from the left to the right lateral); weight ``|det dP/d(u, v)| / G``. Each
-        grid row (fixed v) is a line along the link.
+        grid row (fixed v) is a line along the link. ``P = a + b u + c v + d uv``, so ``det
+        dP/d(u, v)`` is bilinear: it is interpolated from its four corner values like the
+        points themselves.
         """
         n, l = quads.shape[:2]
         nu, nv = self.grid
-        x, y = _combine(quads, self._w_point)
-        # P = a + b u + c v + d uv, so det dP/d(u, v) = b x c + u (b x d) + v (d x c) is
-        # bilinear: interpolate its four corner values like the points themselves.
-        c0, c1, c2, c3 = (quads[:, :, i] for i in range(4))
-        du0, du1 = c3 - c0, c2 - c1  # dP/du at v = 0 and v = 1
-        dv0, dv1 = c1 - c0, c2 - c3  # dP/dv at u = 0 and u = 1
-
-        def cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-            return p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
-
-        corner_det = np.stack(
-            [cross(du0, dv0), cross(du1, dv0), cross(du1, dv1), cross(du0, dv1)], axis=-1
-        )  # at (u, v) = (0, 0), (0, 1), (1, 1), (1, 0): the corner order of the weights
-        det = np.abs(corner_det.reshape(n * l, 4) @ self._w_point.T)
-        det *= 1.0 / self._w_point.shape[0]
+        quads = np.ascontiguousarray(quads, dtype=np.float64)
+        x, y, wt = _kernels.quadrature_kernel(quads, self._w_point)
         shape = (n, l, nv, nu)
-        return x.reshape(shape), y.reshape(shape), det.reshape(shape)
+        return x.reshape(shape), y.reshape(shape), wt.reshape(shape)
 
     @property
     def line_weights(self) -> tuple[np.ndarray, np.ndarray]:
         """The quadrature grid rows (u = 0 and u = 1 ends) as corner weights ``(n_v, 4)``."""
         return self._w_row_a, self._w_row_b
 
-    def _points(self, batch: ProjectedStates) -> tuple[np.ndarray, ...]:
-        key = ("area_points", id(self))
-        if key not in batch.cache:
-            x, y, wt = self.quadrature(batch.projection.quads)
-            batch.add_points(("area", id(self)), x, y, *self.line_weights)
-            batch.cache[key] = (x, y, wt)
-        return batch.cache[key]
-
     def register_points(self, batch: ProjectedStates) -> None:
         """Register this term's quadrature points with ``batch``."""
-        self._points(batch)
+        n, l = batch.projection.quads.shape[:2]
+        nu, nv = self.grid
+        batch._add_lines(("area", id(self)), (n, l, nv, nu), *self.line_weights)
 
     def _silhouette(self, observation: Any) -> tuple[np.ndarray, float]:
         cache = _obs_cache(observation)
@@ -1012,45 +897,30 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
             sil = _image_field(observation, "silhouette").astype(bool)
             img = sil.astype(float)
             if self.mode != "area" and self.blur > 0:
-                img = gaussian_filter(img, self.blur, mode="constant")
-            cache[key] = (img, float(sil.sum()))
+                img = _blur(img, self.blur)
+            cache[key] = (np.ascontiguousarray(img), float(sil.sum()))
         return cache[key]
 
-    def _weighted_points(
-        self, batch: ProjectedStates, observation: Any
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Quadrature weights of the counted points and the silhouette read at them."""
-        img, _ = self._silhouette(observation)
-        h, w = img.shape
-        x, y, wt = self._points(batch)
-        px = np.floor(x + 0.5).astype(np.int64)
-        py = np.floor(y + 0.5).astype(np.int64)
-        keep = (px >= 0) & (px < w) & (py >= 0) & (py < h) & ~batch.hidden(("area", id(self)))
-        wt = np.where(keep, wt, 0.0)
-        if self.mode == "area":
-            return wt, None
-        return wt, img[np.clip(py, 0, h - 1), np.clip(px, 0, w - 1)]
-
-    def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
-        wt, s = self._weighted_points(batch, observation)
-        area = wt.sum(axis=(1, 2, 3))
-        if s is None:
-            return area, np.zeros_like(area)
-        return area, (wt * s).sum(axis=(1, 2, 3))
-
-    def link_areas(
-        self, batch: ProjectedStates, observation: Any
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def link_areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
         """``A_M`` and ``A_{M and I}`` per hypothesis and link, ``(N, L)`` each (pixels).
 
         A pixel covered by several patches counts once, for the patch that owns it.
         """
-        wt, s = self._weighted_points(batch, observation)
-        area = wt.sum(axis=(2, 3))
-        if s is None:
-            return area, np.zeros_like(area)
-        return area, (wt * s).sum(axis=(2, 3))
+        img, _ = self._silhouette(observation)
+        h, w = img.shape
+        quads, _ = batch.geometry()
+        self.register_points(batch)
+        hidden = batch.hidden(("area", id(self)))
+        n, l = quads.shape[:2]
+        read = img if self.mode != "area" else _NO_IMAGE
+        return _kernels.silhouette_kernel(
+            quads, hidden.reshape(n, l, -1), self._w_point, read, h, w
+        )
+
+    def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
+        area, inter = self.link_areas(batch, observation)
+        return area.sum(axis=1), inter.sum(axis=1)
 
     def log_likelihood_links(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """Per-link silhouette terms ``(N, L)``: each link's share of the score.

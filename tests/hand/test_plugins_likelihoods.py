@@ -269,7 +269,13 @@ def test_response_is_memoised_per_observation_and_matches_its_definition(setup):
         assert r1[o, y, x] == pytest.approx(expected, abs=1e-12)
     # the direct per-query path (used for few queries) agrees with the full array
     o, y, x = rng.integers(16, size=500), rng.integers(h, size=500), rng.integers(w, size=500)
-    np.testing.assert_allclose(setup.edge._direct(obs, o, y, x), r1[o, y, x], atol=1e-12)
+    fresh = SimpleNamespace(edges=obs.edges, silhouette=obs.silhouette, cache={})
+    direct = setup.edge.response_at(fresh, o, y, x)
+    assert setup.edge._cache_key not in fresh.cache  # summed along the lines, no table built
+    np.testing.assert_allclose(direct, r1[o, y, x], atol=1e-12)
+    valid = rng.random(500) < 0.5
+    np.testing.assert_array_equal(setup.edge.response_at(fresh, o, y, x, valid) == 0, ~valid
+                                  | (direct == 0))  # fmt: skip
 
 
 def test_same_likelihood_serves_the_configuration_space(setup):
@@ -320,3 +326,59 @@ def test_covering_pairs_follow_the_renderer_rule():
     d = proj.depth[0]
     assert np.all((d[l2] > d[l]) | ((d[l2] == d[l]) & (l2 > l)))
     assert not np.any(l == l2)
+
+
+def test_compiled_kernels_equal_the_reference_on_a_particle_cloud(setup):
+    # a tracker-like cloud (shared pixels, many overlapping pairs) in the configuration
+    # space, with rotated / scaled poses; every term and a weighted combination
+    motion = NaturalMotionModel.default()
+    space = StateSpace.from_motion_model(motion, pose="similarity")
+    theta, obs = setup.frames[2]
+    centre = space.from_render(theta[None], np.array([[160.0, 125.0, 0.1, 1.05]]))[0]
+    rng = np.random.default_rng(11)
+    spread = np.concatenate([[5.0, 5.0, 0.1, 0.05], np.full(space.articulation_dim, 8.0)])
+    x = centre + rng.standard_normal((60, centre.size)) * spread
+    edge = EdgeLikelihood(setup.model, space)
+    pixels = SilhouetteLikelihood(setup.model, space)
+    liks = (edge, pixels, SilhouetteLikelihood(setup.model, space, mode="overlap"),
+            EdgeLikelihood(setup.model, space, form="paper", links=["palm", "thumb_distal"]),
+            CombinedLikelihood([(edge, 0.7), (pixels, 1.3)]))  # fmt: skip
+    for lik in liks:
+        fresh = SimpleNamespace(edges=obs.edges, silhouette=obs.silhouette, cache={})
+        ref = lik.log_likelihood_reference(x, fresh)
+        for _ in range(2):  # the second call reads the memoised log-response entries
+            np.testing.assert_allclose(lik.log_likelihood(x, fresh), ref, rtol=0, atol=1e-9)
+
+
+def test_log_likelihood_links_and_parts_sum_to_the_log_likelihood(setup):
+    rng = np.random.default_rng(12)
+    theta, obs = setup.frames[5]
+    x = _perturbed(setup.space, theta, 8.0, 40, rng)
+    x[:3, :2] += rng.normal(0, 40, (3, 2))  # some partly outside the image
+    for lik in (setup.combined, CombinedLikelihood([(setup.edge, 0.5), (setup.overlap, 2.0)],
+                                                   temperature=3.0)):  # fmt: skip
+        full = lik.log_likelihood(x, obs)
+        np.testing.assert_allclose(lik.log_likelihood_links(x, obs).sum(1), full, atol=1e-9)
+        np.testing.assert_allclose(lik.log_likelihood_parts(x, obs).sum(1), full, atol=1e-9)
+    batch = setup.pixels.project(x)
+    area, inter = setup.pixels.link_areas(batch, obs)
+    total_area, total_inter = setup.pixels.areas(batch, obs)
+    np.testing.assert_allclose(area.sum(1), total_area, atol=1e-9)
+    np.testing.assert_allclose(inter.sum(1), total_inter, atol=1e-9)
+
+
+def test_log_response_scratch_follows_the_frame_and_pickles(setup):
+    import pickle
+
+    rng = np.random.default_rng(13)
+    (theta_a, obs_a), (_, obs_b) = setup.frames[0], setup.frames[7]
+    obs_a = SimpleNamespace(edges=obs_a.edges, silhouette=obs_a.silhouette, cache={})
+    x = _perturbed(setup.space, theta_a, 10.0, 20, rng)
+    first = setup.edge.log_likelihood(x, obs_a)
+    other = setup.edge.log_likelihood(x, obs_b)  # another frame: the scratch is cleared
+    again = setup.edge.log_likelihood(x, obs_a)
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_allclose(other, setup.edge.log_likelihood_reference(x, obs_b), atol=1e-9)
+    assert not any(isinstance(v, np.ndarray) and v.nbytes > 1e6 for v in obs_a.cache.values())
+    copy = pickle.loads(pickle.dumps(setup.edge))
+    np.testing.assert_array_equal(copy.log_likelihood(x, obs_a), first)

@@ -1,0 +1,509 @@
+"""Compiled (numba) loops of the projection and the edge / silhouette likelihoods.
+
+One implementation per kernel; the numpy-facing wrappers live in :mod:`hand.kinematics` and
+:mod:`hand.likelihoods`, and the per-hypothesis Python references there (``*_reference``)
+share no code with these loops, only the definitions. Every kernel loops over hypotheses in
+the outer loop and keeps one hypothesis' geometry (a few kB) in registers and cache, so the
+cost grows with the number of sample points and overlapping patch pairs, not with
+temporaries. All kernels are compiled once per installation (``cache=True``), IEEE
+semantics (``error_model="numpy"``: division by zero gives inf / NaN, no exception) and no
+``fastmath`` (no reassociation, so the arithmetic is the one written here).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+# ----------------------------------------------------------------------------- projection
+@_jit
+def project_kernel(
+    sin_t, cos_t, tx, ty, rot, scale, parent, offset, rest, jstart, jcol, jk, jk2,
+    length, half_base, half_tip,
+):  # fmt: skip
+    """Forward kinematics + orthographic projection of N poses (see ``ArticulatedModel``).
+
+    ``sin_t, cos_t (N, J)`` of the joint angles; per link ``l`` its joints are
+    ``jstart[l]:jstart[l + 1]`` (columns ``jcol``, cross-product matrices ``jk`` and their
+    squares ``jk2``). Returns ``quads (N, L, 4, 2)``, ``base, tip (N, L, 2)``, ``depth (N,
+    L)``, ``facing (N, L)``.
+    """
+    n, n_links = sin_t.shape[0], parent.shape[0]
+    quads = np.empty((n, n_links, 4, 2))
+    base_img = np.empty((n, n_links, 2))
+    tip_img = np.empty((n, n_links, 2))
+    depth = np.empty((n, n_links))
+    facing = np.empty((n, n_links))
+    frames = np.empty((n_links, 3, 3))
+    bases = np.empty((n_links, 3))
+    r = np.empty((3, 3))
+    rk = np.empty((3, 3))
+    rk2 = np.empty((3, 3))
+    pts = np.empty((6, 3))
+    for p in range(n):
+        cr, sr, k = math.cos(rot[p]), math.sin(rot[p]), scale[p]
+        for i in range(n_links):
+            par = parent[i]
+            if par < 0:
+                for a in range(3):
+                    bases[i, a] = offset[i, a]
+                    for b in range(3):
+                        r[a, b] = rest[i, a, b]
+            else:
+                for a in range(3):
+                    bases[i, a] = bases[par, a] + (
+                        frames[par, a, 0] * offset[i, 0]
+                        + frames[par, a, 1] * offset[i, 1]
+                        + frames[par, a, 2] * offset[i, 2]
+                    )
+                    for b in range(3):
+                        r[a, b] = (
+                            frames[par, a, 0] * rest[i, 0, b]
+                            + frames[par, a, 1] * rest[i, 1, b]
+                            + frames[par, a, 2] * rest[i, 2, b]
+                        )
+            for jt in range(jstart[i], jstart[i + 1]):
+                # R @ (I + sin K + (1 - cos) K^2): Rodrigues
+                s, c1 = sin_t[p, jcol[jt]], 1.0 - cos_t[p, jcol[jt]]
+                for a in range(3):
+                    for b in range(3):
+                        rk[a, b] = (
+                            r[a, 0] * jk[jt, 0, b]
+                            + r[a, 1] * jk[jt, 1, b]
+                            + (r[a, 2] * jk[jt, 2, b])
+                        )
+                        rk2[a, b] = (
+                            r[a, 0] * jk2[jt, 0, b]
+                            + r[a, 1] * jk2[jt, 1, b]
+                            + (r[a, 2] * jk2[jt, 2, b])
+                        )
+                for a in range(3):
+                    for b in range(3):
+                        r[a, b] = r[a, b] + s * rk[a, b] + c1 * rk2[a, b]
+            for a in range(3):
+                frames[i, a, 0] = r[a, 0]
+                frames[i, a, 1] = r[a, 1]
+                frames[i, a, 2] = r[a, 2]
+            hb, ht, ln = half_base[i], half_tip[i], length[i]
+            for a in range(3):
+                base = bases[i, a]
+                tip = base + ln * r[a, 0]
+                v = r[a, 1]
+                pts[0, a] = base
+                pts[1, a] = tip
+                pts[2, a] = base + hb * v
+                pts[3, a] = base - hb * v
+                pts[4, a] = tip - ht * v
+                pts[5, a] = tip + ht * v
+            # model (u, v, w) -> image: x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
+            for c in range(6):
+                pu, pv = pts[c, 0], pts[c, 1]
+                ix = tx[p] + k * (-sr * pu - cr * pv)
+                iy = ty[p] + k * (-cr * pu + sr * pv)
+                if c == 0:
+                    base_img[p, i, 0], base_img[p, i, 1] = ix, iy
+                elif c == 1:
+                    tip_img[p, i, 0], tip_img[p, i, 1] = ix, iy
+                else:
+                    quads[p, i, c - 2, 0], quads[p, i, c - 2, 1] = ix, iy
+            depth[p, i] = 0.5 * k * (pts[0, 2] + pts[1, 2])
+            facing[p, i] = r[2, 2]
+    return quads, base_img, tip_img, depth, facing
+
+
+# ----------------------------------------------------------------------------- coverage
+# Helpers take scalars only: an array argument of a compiled call costs reference counting
+# on every call, which in the inner loops here would cost more than the arithmetic.
+@_jit
+def _boxes(quads, p, box):
+    """Bounding boxes ``box[l] = (x0, x1, y0, y1)`` of the patches of hypothesis ``p``."""
+    for l in range(quads.shape[1]):
+        x0, x1 = quads[p, l, 0, 0], quads[p, l, 0, 0]
+        y0, y1 = quads[p, l, 0, 1], quads[p, l, 0, 1]
+        for c in range(1, 4):
+            x, y = quads[p, l, c, 0], quads[p, l, c, 1]
+            x0, x1 = min(x0, x), max(x1, x)
+            y0, y1 = min(y0, y), max(y1, y)
+        box[l, 0], box[l, 1], box[l, 2], box[l, 3] = x0, x1, y0, y1
+
+
+@_jit
+def _owns(d, d2, l, l2):
+    """Link ``l2`` (depth ``d2``) owns pixels over ``l`` (depth ``d``): nearer, or as near
+    and later."""
+    return d2 > d or (d2 == d and l2 > l)
+
+
+@_jit
+def _meet(ax0, ax1, ay0, ay1, bx0, bx1, by0, by1):
+    return ax0 <= bx1 and bx0 <= ax1 and ay0 <= by1 and by0 <= ay1
+
+
+@_jit
+def covering_pairs_kernel(quads, depth):
+    """``meet (L, L, N)`` bool: link ``l2`` owns pixels over ``l`` and their boxes meet."""
+    n, n_links = quads.shape[0], quads.shape[1]
+    meet = np.zeros((n_links, n_links, n), dtype=np.bool_)
+    box = np.empty((n_links, 4))
+    for p in range(n):
+        _boxes(quads, p, box)
+        for l in range(n_links):
+            for l2 in range(n_links):
+                if l2 != l and _owns(depth[p, l], depth[p, l2], l, l2):
+                    meet[l, l2, p] = _meet(
+                        box[l, 0], box[l, 1], box[l, 2], box[l, 3],
+                        box[l2, 0], box[l2, 1], box[l2, 2], box[l2, 3],
+                    )  # fmt: skip
+    return meet
+
+
+@_jit
+def _dot4(w0, w1, w2, w3, k0, k1, k2, k3):
+    """``((w0 k0 + w1 k1) + w2 k2) + w3 k3``. With weights of 0 and 1 this equals the sum of
+    the nonzero terms in corner order (``k * 1`` is exact; adding a zero changes nothing but
+    the sign of a zero result, which no bound below depends on)."""
+    return ((w0 * k0 + w1 * k1) + w2 * k2) + w3 * k3
+
+
+@_jit
+def covered_kernel(
+    quads, depth, aw, bw, line_set, line_row, set_offset, set_lines, set_per, convex
+):  # fmt: skip
+    """Coverage of line-organised point sets (see ``ProjectedStates.covered``).
+
+    Lines ``j`` (all sets concatenated) have end weights ``aw[j], bw[j] (4,)`` (``convex``:
+    all of them non-negative, none all zero); line ``j`` is row ``line_row[j]`` of set
+    ``line_set[j]``, whose flat ``(N, L, n_lines, n_per)`` bool block starts at
+    ``set_offset[s]`` of the returned buffer.
+    """
+    n, n_links = quads.shape[0], quads.shape[1]
+    n_j = aw.shape[0]
+    out = np.zeros(set_offset[-1], dtype=np.bool_)
+    box = np.empty((n_links, 4))
+    lines = np.empty((n_links, 3, 4))  # oriented edge functions of each patch
+    kk = np.empty((4, 4))
+    for p in range(n):
+        _boxes(quads, p, box)
+        for l2 in range(n_links):
+            # edge functions la x + lb y + lc of quad l2 (positive on all four: inside)
+            area2 = 0.0
+            for c in range(4):
+                cn = (c + 1) % 4
+                area2 = area2 + (
+                    quads[p, l2, c, 0] * quads[p, l2, cn, 1]
+                    - quads[p, l2, cn, 0] * quads[p, l2, c, 1]
+                )
+            sign = 1.0 if area2 > 0 else (-1.0 if area2 < 0 else 0.0)
+            for e in range(4):
+                en = (e + 1) % 4
+                x, y = quads[p, l2, e, 0], quads[p, l2, e, 1]
+                ex, ey = quads[p, l2, en, 0] - x, quads[p, l2, en, 1] - y
+                lines[l2, 0, e] = -ey * sign
+                lines[l2, 1, e] = ex * sign
+                lines[l2, 2, e] = (ey * x - ex * y) * sign
+        for l in range(n_links):
+            for l2 in range(n_links):
+                if l2 == l or not _owns(depth[p, l], depth[p, l2], l, l2):
+                    continue
+                if not _meet(
+                    box[l, 0], box[l, 1], box[l, 2], box[l, 3],
+                    box[l2, 0], box[l2, 1], box[l2, 2], box[l2, 3],
+                ):  # fmt: skip
+                    continue
+                # edge functions of the covering quad l2 at the covered quad's corners; an
+                # edge with every corner outside rejects the pair, and one with every corner
+                # strictly inside bounds no segment between corners (convex weights: both
+                # ends > 0, so -ca / slope >= 1 or <= 0 even in rounded arithmetic)
+                outside = False
+                n_act = 0
+                for e in range(4):
+                    la, lb, lc = lines[l2, 0, e], lines[l2, 1, e], lines[l2, 2, e]
+                    m = -np.inf
+                    mn = np.inf
+                    for c in range(4):
+                        v = la * quads[p, l, c, 0] + lb * quads[p, l, c, 1] + lc
+                        kk[n_act, c] = v
+                        m = max(m, v)
+                        mn = min(mn, v)
+                    if m <= 0:
+                        outside = True
+                        break
+                    if not (convex and mn > 0):
+                        n_act += 1
+                if outside:
+                    continue
+                for j in range(n_j):
+                    # the open interval (lo, hi) of fractions strictly inside quad l2, nlo =
+                    # -lo (branch-free: selects, no early exits)
+                    nlo, hi = 0.0, 1.0
+                    for e in range(n_act):
+                        k0, k1, k2, k3 = kk[e, 0], kk[e, 1], kk[e, 2], kk[e, 3]
+                        ca = _dot4(aw[j, 0], aw[j, 1], aw[j, 2], aw[j, 3], k0, k1, k2, k3)
+                        cb = _dot4(bw[j, 0], bw[j, 1], bw[j, 2], bw[j, 3], k0, k1, k2, k3)
+                        slope = cb - ca
+                        r = ca / slope
+                        # slope == 0: no bound where the line is inside (ca > 0), else empty
+                        flat_bound = np.inf if ca > 0 else -np.inf
+                        hi = min(hi, -r if slope < 0 else np.inf)
+                        nlo = min(nlo, r if slope > 0 else (flat_bound if slope == 0 else np.inf))
+                    if -nlo >= hi:
+                        continue
+                    s = line_set[j]
+                    n_per = set_per[s]
+                    fn = float(n_per)
+                    k_lo = min(max(np.floor(-nlo * fn - 0.5) + 1.0, 0.0), fn)
+                    k_hi = min(max(np.ceil(hi * fn - 0.5) - 1.0, -1.0), fn - 1.0)
+                    if k_hi < k_lo:
+                        continue
+                    row = set_offset[s] + ((p * n_links + l) * set_lines[s] + line_row[j]) * n_per
+                    for k in range(int(k_lo), int(k_hi) + 1):
+                        out[row + k] = True
+    return out
+
+
+# ----------------------------------------------------------------------------- edge term
+@_jit
+def _lateral_orient(vx, vy, step, n_orient, min_length):
+    """Orientation index of the normal of a lateral ``(vx, vy)`` and whether it is long
+    enough."""
+    o = int(np.floor(math.atan2(vx, -vy) / step + 0.5)) % n_orient
+    return o, math.hypot(vx, vy) >= min_length
+
+
+@_jit
+def edge_points_kernel(quads, lat_a, lat_b, fractions, step, n_orient, min_length):
+    """Sample points ``x, y (N, L, 2, K)``, orientation ``(N, L, 2)``, long enough ``(N, L, 2)``.
+
+    Point ``k`` of the lateral ``a -> b`` is ``(1 - f_k) a + f_k b``.
+    """
+    n, n_links, k_n = quads.shape[0], quads.shape[1], fractions.shape[0]
+    x = np.empty((n, n_links, 2, k_n))
+    y = np.empty((n, n_links, 2, k_n))
+    orient = np.empty((n, n_links, 2), dtype=np.int64)
+    ok = np.empty((n, n_links, 2), dtype=np.bool_)
+    for p in range(n):
+        for l in range(n_links):
+            for s in range(2):
+                ax, ay = quads[p, l, lat_a[s], 0], quads[p, l, lat_a[s], 1]
+                bx, by = quads[p, l, lat_b[s], 0], quads[p, l, lat_b[s], 1]
+                orient[p, l, s], ok[p, l, s] = _lateral_orient(
+                    bx - ax, by - ay, step, n_orient, min_length
+                )
+                for k in range(k_n):
+                    f = fractions[k]
+                    x[p, l, s, k] = (1.0 - f) * ax + f * bx
+                    y[p, l, s, k] = (1.0 - f) * ay + f * by
+    return x, y, orient, ok
+
+
+@_jit
+def _pixel(x, y, h, w):
+    """Pixel ``(floor(x + 0.5), floor(y + 0.5))`` and whether it lies in the image."""
+    fx, fy = np.floor(x + 0.5), np.floor(y + 0.5)
+    if fx >= 0.0 and fx < w and fy >= 0.0 and fy < h:
+        return int(fx), int(fy), True
+    return 0, 0, False
+
+
+@_jit
+def _line_sum(flat, base, tap_off, tap_wt, n_taps, o):
+    """Gaussian-weighted count of the edge pixels on the search line of orientation ``o``
+    through flat padded index ``base``, in tap order (``0 * w`` adds nothing)."""
+    r = 0.0
+    for t in range(n_taps):
+        r += tap_wt[o, t] * flat[base + tap_off[o, t]]
+    return r
+
+
+@_jit
+def edge_kernel(
+    quads, hidden, links, lat_a, lat_b, fractions, step, n_orient, min_length, gain,
+    log_table, filled, edges_padded, pad, tap_off, tap_wt, tap_n,
+):  # fmt: skip
+    """Per-link sums of ``log(1 + gain * response)`` and counts of the counted points.
+
+    ``hidden (N, L, 2, K)``; ``links`` the sampled links; the points are those of
+    :func:`edge_points_kernel`. The response of a pixel is summed along its search line in
+    ``edges_padded`` (the edge map, uint8, zero-padded by ``pad``; taps ``tap_off
+    (n_orient, T)`` flat offsets and ``tap_wt`` weights, ``tap_n[o]`` of them) in tap order,
+    and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)`` where
+    ``filled`` (uint8, same shape) is set: hypotheses of one frame share most pixels.
+    Returns ``sums (N, L_sel)``, ``counts (N, L_sel)`` int64.
+    """
+    n, k_n = quads.shape[0], fractions.shape[0]
+    h, w = log_table.shape[1], log_table.shape[2]
+    n_sel = links.shape[0]
+    wp = edges_padded.shape[1]
+    flat = edges_padded.ravel()
+    lt = log_table.ravel()
+    done = filled.ravel()
+    sums = np.zeros((n, n_sel))
+    counts = np.zeros((n, n_sel), dtype=np.int64)
+    for p in range(n):
+        for li in range(n_sel):
+            l = links[li]
+            acc = 0.0
+            cnt = 0
+            for s in range(2):
+                ax, ay = quads[p, l, lat_a[s], 0], quads[p, l, lat_a[s], 1]
+                bx, by = quads[p, l, lat_b[s], 0], quads[p, l, lat_b[s], 1]
+                o, long_enough = _lateral_orient(bx - ax, by - ay, step, n_orient, min_length)
+                if not long_enough:
+                    continue
+                for k in range(k_n):
+                    if hidden[p, l, s, k]:
+                        continue
+                    f = fractions[k]
+                    px, py, inside = _pixel((1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by, h, w)
+                    if not inside:
+                        continue
+                    idx = (o * h + py) * w + px
+                    if done[idx]:
+                        v = lt[idx]
+                    else:
+                        r = _line_sum(
+                            flat, (py + pad) * wp + (px + pad), tap_off, tap_wt, tap_n[o], o
+                        )
+                        v = math.log1p(gain * r)
+                        lt[idx] = v
+                        done[idx] = 1
+                    acc += v
+                    cnt += 1
+            sums[p, li] = acc
+            counts[p, li] = cnt
+    return sums, counts
+
+
+@_jit
+def response_table_kernel(ey, ex, h, w, tap_dx, tap_dy, tap_wt, tap_n):
+    """``(n_orient, H, W)``: every edge pixel ``(ey[i], ex[i])`` scattered along each
+    orientation's taps, edge pixels in the given order and taps in order (the order in which
+    ``np.bincount`` would add them)."""
+    n_orient = tap_n.shape[0]
+    out = np.zeros((n_orient, h, w))
+    for o in range(n_orient):
+        for i in range(ey.shape[0]):
+            for t in range(tap_n[o]):
+                ty, tx = ey[i] - tap_dy[o, t], ex[i] - tap_dx[o, t]
+                if ty >= 0 and ty < h and tx >= 0 and tx < w:
+                    out[o, ty, tx] += tap_wt[o, t]
+    return out
+
+
+@_jit
+def response_direct_kernel(edges_padded, pad, tap_off, tap_wt, tap_n, o, py, px):
+    """The response at query pixels ``(o, py, px)`` (1-D, in-image), summed along the lines."""
+    wp = edges_padded.shape[1]
+    flat = edges_padded.ravel()
+    out = np.empty(o.shape[0])
+    for i in range(o.shape[0]):
+        out[i] = _line_sum(
+            flat, (py[i] + pad) * wp + (px[i] + pad), tap_off, tap_wt, tap_n[o[i]], o[i]
+        )
+    return out
+
+
+# ----------------------------------------------------------------------------- silhouette
+@_jit
+def _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3):
+    """The area element ``det dP/d(u, v)`` at the corners (0,0), (0,1), (1,1), (1,0)."""
+    du0x, du0y = x3 - x0, y3 - y0  # dP/du at v = 0 and v = 1
+    du1x, du1y = x2 - x1, y2 - y1
+    dv0x, dv0y = x1 - x0, y1 - y0  # dP/dv at u = 0 and u = 1
+    dv1x, dv1y = x2 - x3, y2 - y3
+    return (
+        du0x * dv0y - du0y * dv0x,
+        du1x * dv0y - du1y * dv0x,
+        du1x * dv1y - du1y * dv1x,
+        du0x * dv1y - du0y * dv1x,
+    )
+
+
+@_jit
+def _bilinear(w0, w1, w2, w3, v0, v1, v2, v3):
+    return ((w0 * v0 + w1 * v1) + w2 * v2) + w3 * v3
+
+
+@_jit
+def quadrature_kernel(quads, w_point):
+    """Quadrature points ``x, y`` and area weights ``(N, L, G)`` (see ``quadrature``)."""
+    n, n_links, n_g = quads.shape[0], quads.shape[1], w_point.shape[0]
+    x = np.empty((n, n_links, n_g))
+    y = np.empty((n, n_links, n_g))
+    wt = np.empty((n, n_links, n_g))
+    inv_g = 1.0 / n_g
+    for p in range(n):
+        for l in range(n_links):
+            x0, y0, x1, y1 = (
+                quads[p, l, 0, 0],
+                quads[p, l, 0, 1],
+                quads[p, l, 1, 0],
+                quads[p, l, 1, 1],
+            )
+            x2, y2, x3, y3 = (
+                quads[p, l, 2, 0],
+                quads[p, l, 2, 1],
+                quads[p, l, 3, 0],
+                quads[p, l, 3, 1],
+            )
+            d0, d1, d2, d3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
+            for g in range(n_g):
+                w0, w1, w2, w3 = w_point[g, 0], w_point[g, 1], w_point[g, 2], w_point[g, 3]
+                x[p, l, g] = _bilinear(w0, w1, w2, w3, x0, x1, x2, x3)
+                y[p, l, g] = _bilinear(w0, w1, w2, w3, y0, y1, y2, y3)
+                wt[p, l, g] = abs(_bilinear(w0, w1, w2, w3, d0, d1, d2, d3)) * inv_g
+    return x, y, wt
+
+
+@_jit
+def silhouette_kernel(quads, hidden, w_point, img, h, w):
+    """Per-link counted area and area inside the silhouette ``(N, L)`` each.
+
+    The points and weights of :func:`quadrature_kernel`; ``hidden (N, L, G)`` (grid rows
+    flattened); a point counts when inside the image and not hidden; ``img (H, W)`` is read
+    at its pixel (``img`` empty: no intersection, zeros).
+    """
+    n, n_links, n_g = quads.shape[0], quads.shape[1], w_point.shape[0]
+    read = img.shape[0] > 0
+    area = np.zeros((n, n_links))
+    inter = np.zeros((n, n_links))
+    inv_g = 1.0 / n_g
+    for p in range(n):
+        for l in range(n_links):
+            x0, y0, x1, y1 = (
+                quads[p, l, 0, 0],
+                quads[p, l, 0, 1],
+                quads[p, l, 1, 0],
+                quads[p, l, 1, 1],
+            )
+            x2, y2, x3, y3 = (
+                quads[p, l, 2, 0],
+                quads[p, l, 2, 1],
+                quads[p, l, 3, 0],
+                quads[p, l, 3, 1],
+            )
+            d0, d1, d2, d3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
+            a = 0.0
+            s = 0.0
+            for g in range(n_g):
+                if hidden[p, l, g]:
+                    continue
+                w0, w1, w2, w3 = w_point[g, 0], w_point[g, 1], w_point[g, 2], w_point[g, 3]
+                px, py, inside = _pixel(
+                    _bilinear(w0, w1, w2, w3, x0, x1, x2, x3),
+                    _bilinear(w0, w1, w2, w3, y0, y1, y2, y3), h, w,
+                )  # fmt: skip
+                if not inside:
+                    continue
+                wt = abs(_bilinear(w0, w1, w2, w3, d0, d1, d2, d3)) * inv_g
+                a += wt
+                if read:
+                    s += wt * img[py, px]
+            area[p, l] = a
+            inter[p, l] = s
+    return area, inter
