@@ -172,14 +172,17 @@ def _dot4(w0, w1, w2, w3, k0, k1, k2, k3):
 
 @_jit
 def covered_kernel(
-    quads, depth, aw, bw, line_set, line_row, set_offset, set_lines, set_per, convex
+    quads, depth, aw, bw, line_set, line_row, set_offset, set_lines, set_per, convex,
+    sparse, sp_i, sp_w,
 ):  # fmt: skip
     """Coverage of line-organised point sets (see ``ProjectedStates.covered``).
 
     Lines ``j`` (all sets concatenated) have end weights ``aw[j], bw[j] (4,)`` (``convex``:
     all of them non-negative, none all zero); line ``j`` is row ``line_row[j]`` of set
     ``line_set[j]``, whose flat ``(N, L, n_lines, n_per)`` bool block starts at
-    ``set_offset[s]`` of the returned buffer.
+    ``set_offset[s]`` of the returned buffer. ``sparse``: every end has at most two nonzero
+    weights, ``sp_w[j, 0:2]`` at corners ``sp_i[j, 0:2]`` (the a end; 2:4 the b end), the
+    second 0 where there is one, so ``w0 k0 + w1 k1`` is the sum of the nonzero terms.
     """
     n, n_links = quads.shape[0], quads.shape[1]
     n_j = aw.shape[0]
@@ -243,8 +246,12 @@ def covered_kernel(
                     nlo, hi = 0.0, 1.0
                     for e in range(n_act):
                         k0, k1, k2, k3 = kk[e, 0], kk[e, 1], kk[e, 2], kk[e, 3]
-                        ca = _dot4(aw[j, 0], aw[j, 1], aw[j, 2], aw[j, 3], k0, k1, k2, k3)
-                        cb = _dot4(bw[j, 0], bw[j, 1], bw[j, 2], bw[j, 3], k0, k1, k2, k3)
+                        if sparse:  # at most two nonzero weights per end
+                            ca = sp_w[j, 0] * kk[e, sp_i[j, 0]] + sp_w[j, 1] * kk[e, sp_i[j, 1]]
+                            cb = sp_w[j, 2] * kk[e, sp_i[j, 2]] + sp_w[j, 3] * kk[e, sp_i[j, 3]]
+                        else:
+                            ca = _dot4(aw[j, 0], aw[j, 1], aw[j, 2], aw[j, 3], k0, k1, k2, k3)
+                            cb = _dot4(bw[j, 0], bw[j, 1], bw[j, 2], bw[j, 3], k0, k1, k2, k3)
                         slope = cb - ca
                         r = ca / slope
                         # slope == 0: no bound where the line is inside (ca > 0), else empty

@@ -49,11 +49,19 @@ pixels (the expected number of edge pixels per tap of a search line), floored at
 ``1e-4``; a number fixes it. Covered points, points outside the image and points of
 laterals shorter than ``min_length`` pixels contribute ``log 1 = 0`` (no information).
 
-For every observation the array of Gaussian-weighted edge counts of every pixel and
-orientation is computed once (each edge pixel scattered along every orientation's taps) and
-memoised in ``observation.cache``, so a sample point costs one gather and one ``log1p``; a
-call with few points (fewer tap reads than building that array) sums along their lines
-directly instead.
+A point's ``log p_k`` depends only on its pixel and orientation, and the hypotheses of one
+frame share most of them (3000 hypotheses around a hand: ~670,000 counted points, ~25,000
+distinct pixel-orientations), so it is computed once per frame and pixel-orientation, on
+first use, by summing along the search line, and memoised in per-thread scratch space that
+the next frame re-uses (``observation.cache`` keeps only a token naming the frame).
+:meth:`EdgeLikelihood.response` still builds the full ``(n_orient, H, W)`` array on request.
+
+Implementation
+--------------
+The geometry (projection, coverage) and both terms run in compiled loops over hypotheses
+(:mod:`hand._kernels`, numba), one implementation each; every ``*_reference`` method here is
+a plain per-hypothesis Python loop sharing only the definitions with them, and the two
+agree to 1e-9 (tested; in practice to ~1e-12).
 
 Silhouette term (:class:`SilhouetteLikelihood`)
 -----------------------------------------------
@@ -325,10 +333,26 @@ class ProjectedStates:
         flat = _kernels.covered_kernel(
             quads, depth, aw, bw, line_set.astype(np.int64), line_row.astype(np.int64), offset,
             np.array([s[0][2] for s in sets], dtype=np.int64),
-            np.array([s[0][3] for s in sets], dtype=np.int64), convex,
+            np.array([s[0][3] for s in sets], dtype=np.int64), convex, *_sparse_ends(aw, bw),
         )  # fmt: skip
         ends = zip(offset[:-1], offset[1:], sets, strict=True)
         return [flat[a:b].reshape(s[0]) for a, b, s in ends]
+
+
+def _sparse_ends(aw: np.ndarray, bw: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Line ends as at most two (corner, weight) terms each, for the coverage kernel."""
+    idx = np.zeros((aw.shape[0], 4), dtype=np.int64)
+    wts = np.zeros((aw.shape[0], 4))
+    for j in range(aw.shape[0]):
+        for side, w in enumerate((aw[j], bw[j])):
+            nz = np.flatnonzero(w)
+            if nz.size > 2:
+                return False, idx, wts
+            for t, c in enumerate(nz):
+                idx[j, 2 * side + t], wts[j, 2 * side + t] = c, w[c]
+            if nz.size == 1:
+                idx[j, 2 * side + 1] = nz[0]  # weight 0: adds nothing
+    return True, idx, wts
 
 
 def _weights(w: np.ndarray) -> np.ndarray:
