@@ -4,7 +4,9 @@ Plug-ins (initial distribution, transition prior, proposal, likelihood, resample
 classes following the :mod:`smc.interfaces` protocols; :class:`ParticleFilter` composes them
 with the standard or the marginal weighting scheme and tracks the log evidence. How the
 children meet each observation is the ``update=`` argument (:mod:`smc.updates`): importance
-(default), tempered, partitioned or annealed.
+(default), tempered, partitioned or annealed. :func:`backward_simulation` and
+:class:`FixedLagSmoother` (:mod:`smc.smoothing`) turn the filter's weighted sets into smoothed
+estimates.
 """
 
 from smc.dynamics import LinearGaussianPrior
@@ -13,11 +15,11 @@ from smc.filter import Callback, FilterResult, FrameDiagnostics, ParticleFilter
 from smc.gaussian import GaussianKernel, as_covariance
 from smc.initial import GaussianInitial
 from smc.interfaces import Initial, Likelihood, Proposal, Resampler, TransitionPrior
-from smc.kalman import KalmanResult, kalman_filter
+from smc.kalman import KalmanResult, kalman_filter, rts_smoother
 from smc.likelihoods import LinearGaussianLikelihood
 from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
 from smc.particle_set import ParticleSet
-from smc.proposals import BootstrapProposal, GaussianRandomWalkProposal
+from smc.proposals import BootstrapProposal, GaussianRandomWalkProposal, proposes_from_prior
 from smc.resampling import (
     RESAMPLERS,
     MultinomialResampler,
@@ -32,6 +34,12 @@ from smc.resampling import (
     systematic_resample,
 )
 from smc.simulate import simulate
+from smc.smoothing import (
+    FixedLagSmoother,
+    ParticleHistory,
+    SmoothingResult,
+    backward_simulation,
+)
 from smc.updates import (
     AnnealedUpdate,
     FrameContext,
@@ -50,6 +58,7 @@ __all__ = [
     "BootstrapProposal",
     "Callback",
     "DegenerateWeightsError",
+    "FixedLagSmoother",
     "FilterResult",
     "FrameContext",
     "FrameDiagnostics",
@@ -65,6 +74,7 @@ __all__ = [
     "MoveTarget",
     "MultinomialResampler",
     "ParticleFilter",
+    "ParticleHistory",
     "ParticleSet",
     "PartitionedUpdate",
     "Proposal",
@@ -72,6 +82,7 @@ __all__ = [
     "Resampler",
     "ResidualResampler",
     "SMCError",
+    "SmoothingResult",
     "StratifiedResampler",
     "SystematicResampler",
     "TemperedUpdate",
@@ -80,6 +91,7 @@ __all__ = [
     "UpdateResult",
     "WEIGHTINGS",
     "as_covariance",
+    "backward_simulation",
     "ess_from_log_weights",
     "kalman_filter",
     "log_mixture_density",
@@ -88,8 +100,10 @@ __all__ = [
     "multinomial_resample",
     "normalise_log_weights",
     "offspring_counts",
+    "proposes_from_prior",
     "random_walk_metropolis",
     "residual_resample",
+    "rts_smoother",
     "simulate",
     "stratified_resample",
     "systematic_resample",

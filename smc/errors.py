@@ -13,8 +13,10 @@ class DegenerateWeightsError(SMCError, RuntimeError):
     """Every particle weight of a frame is zero (log weight ``-inf``).
 
     The filter does not continue silently with NaN weights: it raises this error and leaves
-    its state as it was before the failing frame, so the caller may inspect
-    :attr:`ParticleFilter.particles`, change a plug-in and step again.
+    its state as it was before the failing frame, its random generator included (rewound
+    to its state before the frame), so the caller may inspect
+    :attr:`ParticleFilter.particles`, change a plug-in and step again: the retry draws the
+    same random numbers the failed frame drew.
 
     Parameters
     ----------

@@ -15,8 +15,9 @@ from smc._checks import is_numeric_array, positive_int
 from smc.errors import DegenerateWeightsError
 from smc.logmath import log_sum_exp
 from smc.particle_set import ParticleSet
-from smc.proposals import BootstrapProposal
+from smc.proposals import BootstrapProposal, proposes_from_prior
 from smc.resampling import SystematicResampler
+from smc.smoothing import ParticleHistory
 from smc.updates.base import (
     FrameContext,
     UpdateResult,
@@ -106,6 +107,9 @@ class FilterResult:
         not recorded).
     betas : tuple of tuple of float, optional
         Per frame, the likelihood exponent reached at the end of each stage.
+    history : ParticleHistory or None, optional
+        Every frame's weighted set since the last reset, when the filter was built with
+        ``store_history=True`` (input of :func:`smc.backward_simulation`); else ``None``.
     """
 
     means: np.ndarray
@@ -119,6 +123,7 @@ class FilterResult:
     stages: np.ndarray | None = None
     n_likelihood_evals: np.ndarray | None = None
     betas: tuple[tuple[float, ...], ...] = field(default=())
+    history: ParticleHistory | None = None
 
     def __post_init__(self) -> None:
         t = int(np.shape(self.means)[0])
@@ -172,8 +177,10 @@ class ParticleFilter:
         Observation model ``p(z_t | x_t)``.
     proposal : Proposal, optional
         Importance distribution; default :class:`BootstrapProposal` (the prior). A proposal
-        with a true class attribute ``proposes_from_prior`` lets the standard scheme skip the
-        (cancelling) prior/proposal density terms.
+        whose class sets ``proposes_from_prior = True`` in the same class body that defines
+        its ``propose`` lets the standard scheme skip the (cancelling) prior/proposal density
+        terms (a subclass overriding ``propose`` does not inherit it; see
+        :func:`smc.proposals.proposes_from_prior`).
     resampler : Resampler, optional
         Ancestor sampler; default :class:`SystematicResampler`.
     n_particles : int, optional
@@ -196,6 +203,12 @@ class ParticleFilter:
         :class:`PartitionedUpdate` and :class:`AnnealedUpdate` replace steps 2-4 of every
         frame (the resampling decision of step 1 stays in the filter). See
         :mod:`smc.updates`.
+    store_history : bool, optional
+        Keep every frame's weighted set (states, normalised log weights, ancestors) in
+        :attr:`history`, for :func:`smc.backward_simulation`. Off by default: it holds
+        ``T N (D + 2)`` numbers of 8 bytes (19 MB for 100 frames of 1000 particles of 22
+        dimensions). Long sequences can use :class:`smc.FixedLagSmoother` instead, which
+        keeps ``L + 1`` frames.
 
     Examples
     --------
@@ -224,7 +237,11 @@ class ParticleFilter:
         seed: int | np.random.SeedSequence | np.random.Generator | None = None,
         block_size: int | None = None,
         update: Any = None,
+        store_history: bool = False,
     ) -> None:
+        if not isinstance(store_history, bool):
+            raise TypeError(f"store_history must be True or False, got {store_history!r}")
+        self.store_history = store_history
         self.n_particles = positive_int(n_particles, "n_particles")
         if not isinstance(weighting, str) or weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {list(WEIGHTINGS)}, got {weighting!r}")
@@ -238,7 +255,7 @@ class ParticleFilter:
 
         proposal = BootstrapProposal() if proposal is None else proposal
         resampler = SystematicResampler() if resampler is None else resampler
-        from_prior = bool(getattr(proposal, "proposes_from_prior", False))
+        from_prior = proposes_from_prior(proposal)
         _require(initial, "initial", ["sample"], "Initial")
         _require(likelihood, "likelihood", ["log_likelihood"], "Likelihood")
         needs = {
@@ -293,6 +310,7 @@ class ParticleFilter:
         self._particles: ParticleSet | None = None
         self._frame = -1
         self._log_evidence = 0.0
+        self._history: list[ParticleSet] | None = [] if store_history else None
 
     @staticmethod
     def _check_dims(**plugins: Any) -> None:
@@ -320,6 +338,16 @@ class ParticleFilter:
     def log_evidence(self) -> float:
         """Running estimate of ``log p(z_{0:frame})``."""
         return self._log_evidence
+
+    @property
+    def history(self) -> ParticleHistory | None:
+        """Every frame's weighted set since the last reset (``store_history=True``).
+
+        ``None`` when the filter does not store its history or before the first frame.
+        """
+        if not self._history:
+            return None
+        return ParticleHistory(tuple(self._history))
 
     @property
     def rng(self) -> np.random.Generator:
@@ -352,6 +380,8 @@ class ParticleFilter:
         self._particles = None
         self._frame = -1
         self._log_evidence = 0.0
+        if self._history is not None:
+            self._history = []
 
     # ------------------------------------------------------------------ checks
     def _states(self, states: Any, source: str, frame: int, dim: int | None) -> np.ndarray:
@@ -387,7 +417,9 @@ class ParticleFilter:
         Raises
         ------
         DegenerateWeightsError
-            If every weight of the frame is zero; the filter's state is left unchanged.
+            If every weight of the frame is zero. The filter's state is left unchanged,
+            its generator included (it is rewound to where it was before the frame), so
+            stepping again replays the frame's draws.
         ValueError
             On a non-finite numeric observation or a plug-in returning wrong shapes, NaN
             or ``+inf``.
@@ -395,19 +427,28 @@ class ParticleFilter:
         frame = self._frame + 1
         self._check_observation(observation, frame)
         start = time.perf_counter()
-        if self._particles is None:
-            ctx = self._first(observation, frame)
-        else:
-            ctx = self._advance(self._particles, observation, frame)
-        out = self.update.update(ctx)
-        if not isinstance(out, UpdateResult):
-            raise TypeError(
-                f"frame {frame}: update.update must return an smc.UpdateResult, "
-                f"got {type(out).__name__}"
-            )
-        new_set, increment = self._finish(out, ctx, frame)
+        rng_state = self._rng.bit_generator.state
+        try:
+            if self._particles is None:
+                ctx = self._first(observation, frame)
+            else:
+                ctx = self._advance(self._particles, observation, frame)
+            out = self.update.update(ctx)
+            if not isinstance(out, UpdateResult):
+                raise TypeError(
+                    f"frame {frame}: update.update must return an smc.UpdateResult, "
+                    f"got {type(out).__name__}"
+                )
+            new_set, increment = self._finish(out, ctx, frame)
+        except BaseException:
+            # a failed frame leaves no trace: the generator is rewound, so stepping again
+            # (after changing a plug-in, say) replays the draws of this frame
+            self._rng.bit_generator.state = rng_state
+            raise
         elapsed = time.perf_counter() - start
         self._particles = new_set
+        if self._history is not None:
+            self._history.append(new_set)
         self._frame = frame
         self._log_evidence += increment
         return FrameDiagnostics(
@@ -425,7 +466,11 @@ class ParticleFilter:
     def _finish(
         self, out: UpdateResult, ctx: FrameContext, frame: int
     ) -> tuple[ParticleSet, float]:
-        states = self._states(out.states, "update.update (states)", frame, ctx.dim)
+        # a private copy: the array a plug-in returned may be its own (reused) buffer, and
+        # the frozen particle set must neither freeze it nor change when it is reused
+        states = np.array(
+            self._states(out.states, "update.update (states)", frame, ctx.dim), copy=True
+        )
         log_w = np.array(out.log_weights, dtype=np.float64)  # a private copy, normalised below
         if log_w.shape != (self.n_particles,):
             raise ValueError(
@@ -606,6 +651,7 @@ class ParticleFilter:
             stages=np.asarray(stages, dtype=np.int64),
             n_likelihood_evals=np.asarray(evals, dtype=np.int64),
             betas=tuple(betas),
+            history=self.history,
         )
 
     def __repr__(self) -> str:

@@ -4,6 +4,7 @@ On a model built from :class:`GaussianInitial`, :class:`LinearGaussianPrior` and
 :class:`LinearGaussianLikelihood` the Kalman filter gives the exact filtering posterior and
 the exact log evidence, with the same frame convention as :class:`ParticleFilter` (frame 0
 is an update of the initial distribution, later frames predict then update).
+:func:`rts_smoother` gives the exact smoothing posterior (the oracle of :mod:`smc.smoothing`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from smc.dynamics import LinearGaussianPrior
 from smc.initial import GaussianInitial
 from smc.likelihoods import LinearGaussianLikelihood
 
-__all__ = ["KalmanResult", "kalman_filter"]
+__all__ = ["KalmanResult", "kalman_filter", "rts_smoother"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,3 +105,42 @@ def kalman_filter(
         covs[t] = kf.P
         incs[t] = kf.log_likelihood
     return KalmanResult(means=means, covs=covs, log_evidence_increments=incs)
+
+
+def rts_smoother(
+    initial: GaussianInitial,
+    prior: LinearGaussianPrior,
+    likelihood: LinearGaussianLikelihood,
+    observations: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The exact smoothing posterior ``p(x_t | z_{0:T-1})``: Rauch-Tung-Striebel (filterpy).
+
+    Parameters
+    ----------
+    initial, prior, likelihood : GaussianInitial, LinearGaussianPrior, LinearGaussianLikelihood
+        The linear-Gaussian model (as in :func:`kalman_filter`).
+    observations : numpy.ndarray
+        ``(T, dz)`` observations.
+
+    Returns
+    -------
+    means : numpy.ndarray
+        ``(T, D)`` smoothed means.
+    covs : numpy.ndarray
+        ``(T, D, D)`` smoothed covariances.
+
+    Examples
+    --------
+    >>> import numpy as np, smc
+    >>> m, P = smc.rts_smoother(smc.GaussianInitial([0.0], 1.0), smc.LinearGaussianPrior(1.0, 1.0),
+    ...                         smc.LinearGaussianLikelihood(1.0, 1.0), np.zeros((3, 1)))
+    >>> m.shape, P.shape
+    ((3, 1), (3, 1, 1))
+    """
+    kf = kalman_filter(initial, prior, likelihood, observations)
+    d = initial.dim
+    smoother = KalmanFilter(dim_x=d, dim_z=likelihood.obs_dim)
+    smoother.F = prior.A.copy()
+    smoother.Q = prior.Q.copy()
+    xs, ps, _, _ = smoother.rts_smoother(kf.means[:, :, None], kf.covs)
+    return xs[:, :, 0], ps

@@ -76,7 +76,13 @@ def ess_from_log_weights(log_weights: np.ndarray) -> float:
     Returns
     -------
     float
-        A value in ``[1, N]`` (``0.0`` when every weight is zero).
+        A value in ``[1, N]`` (``0.0`` when every weight is zero, i.e. every log weight
+        is ``-inf``).
+
+    Raises
+    ------
+    ValueError
+        If a log weight is NaN or ``+inf`` (the weights are then undefined, not zero).
 
     Examples
     --------
@@ -85,8 +91,14 @@ def ess_from_log_weights(log_weights: np.ndarray) -> float:
     10.0
     """
     lw = np.asarray(log_weights, dtype=np.float64)
+    if np.isnan(lw).any() or np.isposinf(lw).any():
+        bad = int(np.flatnonzero(np.isnan(lw) | np.isposinf(lw))[0])
+        raise ValueError(
+            f"log_weights must not hold NaN or +inf: entry {bad} is {float(lw.flat[bad])} "
+            "(the effective sample size is undefined)"
+        )
     m = float(np.max(lw)) if lw.size else float("-inf")
-    if not np.isfinite(m):
+    if m == -np.inf:
         return 0.0
     w = np.exp(lw - m)
     s = float(np.sum(w))

@@ -10,7 +10,39 @@ from smc._checks import check_states
 from smc.gaussian import GaussianKernel, as_covariance
 from smc.interfaces import TransitionPrior
 
-__all__ = ["BootstrapProposal", "GaussianRandomWalkProposal"]
+__all__ = ["BootstrapProposal", "GaussianRandomWalkProposal", "proposes_from_prior"]
+
+
+def proposes_from_prior(proposal: Any) -> bool:
+    """Whether ``proposal`` declares that it proposes from the transition prior.
+
+    The declaration is the class attribute ``proposes_from_prior = True``, and it counts only
+    when it is made by the class that defines the ``propose`` method in use: a subclass of
+    :class:`BootstrapProposal` that overrides ``propose`` does not inherit the ``p / q = 1``
+    shortcut (its weights would silently be wrong), unless it sets the attribute again in
+    its own body. Instance attributes are ignored.
+
+    Parameters
+    ----------
+    proposal : object
+        A :class:`smc.Proposal`.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> class Shifted(BootstrapProposal):
+    ...     def propose(self, parents, observation, rng, prior):
+    ...         return prior.sample(parents, rng) + 1.0
+    >>> proposes_from_prior(BootstrapProposal()), proposes_from_prior(Shifted())
+    (True, False)
+    """
+    for klass in type(proposal).__mro__:
+        if "propose" in vars(klass):
+            return vars(klass).get("proposes_from_prior", False) is True
+    return False
 
 
 class BootstrapProposal:
@@ -18,7 +50,8 @@ class BootstrapProposal:
 
     With this proposal the prior and proposal terms of the standard weight cancel, so the
     weight is the likelihood alone. The class attribute ``proposes_from_prior = True``
-    tells :class:`smc.ParticleFilter` it may skip computing them.
+    tells :class:`smc.ParticleFilter` it may skip computing them; it is not inherited by a
+    subclass that overrides :meth:`propose` (see :func:`proposes_from_prior`).
 
     Examples
     --------

@@ -9,6 +9,7 @@ import numpy as np
 
 from smc.errors import DegenerateWeightsError
 from smc.logmath import log_sum_exp
+from smc.proposals import proposes_from_prior
 from smc.updates._tempering import Cloud, as_settings, temper
 from smc.updates.base import (
     FrameContext,
@@ -137,7 +138,7 @@ class PartitionedUpdate:
             "log_likelihood_parts(states, observation) -> (N, K)",
         )
         if self.tempered is not None:
-            from_prior = bool(getattr(proposal, "proposes_from_prior", False))
+            from_prior = proposes_from_prior(proposal)
             plugin, name = (prior, "prior") if from_prior else (proposal, "proposal")
             require_methods(
                 plugin,
