@@ -10,6 +10,12 @@ needs. It is known by a *role* and a *name*:
   ``handsmc.plugins`` (entry point name ``"<role>.<name>"``, value ``"mypkg.module:MyProposal"``;
   or a name without a role whose value is a ``register(registry)`` function).
 
+An experiment file is data people share, so it must not be able to run code: an import path
+must resolve to a *class* that implements its role's interface (:data:`ROLE_METHODS`),
+checked on the class before anything is called; a function, a module or any other callable
+is refused, and standard-library modules (``"os:system"``) are not even imported.
+Entry-point plug-ins, installed by the user, are trusted and may be factories.
+
 Parameters are typed. A plug-in may carry a pydantic model in a ``Params`` attribute; otherwise
 a model is built from its signature (annotations and defaults). Constructor arguments whose
 names are in :data:`CONTEXT_NAMES` are not parameters: the runner injects them (the state
@@ -31,6 +37,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import sys
 import typing
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -43,9 +50,11 @@ from experiments.errors import RegistryError
 
 __all__ = [
     "ROLES",
+    "ROLE_METHODS",
     "CONTEXT_NAMES",
     "ENTRY_POINT_GROUP",
     "PluginEntry",
+    "check_plugin_class",
     "Registry",
     "default_registry",
     "register_plugin",
@@ -53,6 +62,27 @@ __all__ = [
 
 #: The plug-in roles, one per argument of :class:`smc.ParticleFilter`.
 ROLES: tuple[str, ...] = ("initial", "prior", "proposal", "likelihood", "resampler", "update")
+
+#: The methods a class named by an import path must define for each role (the interface of
+#: :mod:`smc.interfaces`, or :class:`smc.Update` for ``"update"``). Checked on the class,
+#: before it is instantiated or anything else is called.
+ROLE_METHODS: dict[str, tuple[str, ...]] = {
+    "initial": ("sample",),
+    "prior": ("sample",),
+    "proposal": ("propose",),
+    "likelihood": ("log_likelihood",),
+    "resampler": ("__call__",),
+    "update": ("update",),
+}
+
+_ROLE_INTERFACE = {
+    "initial": "smc.Initial",
+    "prior": "smc.TransitionPrior",
+    "proposal": "smc.Proposal",
+    "likelihood": "smc.Likelihood",
+    "resampler": "smc.Resampler",
+    "update": "smc.Update",
+}
 
 #: Constructor arguments the runner supplies itself (never read from the experiment file).
 CONTEXT_NAMES: tuple[str, ...] = (
@@ -271,7 +301,9 @@ class Registry:
         if name in self._entries[role]:
             return self._entries[role][name]
         if ":" in name:
-            return self.register(role, name, _import_object(name), origin=name)
+            obj = _import_object(name)
+            check_plugin_class(role, name, obj)
+            return self.register(role, name, obj, origin=name)
         known = ", ".join(self.names(role)) or "(none)"
         raise RegistryError(
             f"unknown {role} {name!r}; registered {role}s: {known} "
@@ -353,10 +385,72 @@ class Registry:
                 )
 
 
+def _defines(cls: type, method: str) -> bool:
+    """Whether a class of ``cls``'s MRO other than ``object`` defines a callable ``method``.
+
+    Looked up in the classes' own ``__dict__``: nothing is called, no descriptor runs, and
+    the metaclass's ``__call__`` (which every class has) does not count.
+    """
+    for klass in cls.__mro__:
+        if klass is object:
+            continue
+        attr = vars(klass).get(method)
+        if attr is not None:
+            return callable(attr) or isinstance(attr, staticmethod | classmethod)
+    return False
+
+
+def check_plugin_class(role: str, path: str, obj: Any) -> None:
+    """Refuse an import-path plug-in that is not a class implementing ``role``'s interface.
+
+    Parameters
+    ----------
+    role
+        One of :data:`ROLES`.
+    path
+        The import path as the experiment file wrote it (for the message).
+    obj
+        What the path resolved to. Nothing of it is called.
+
+    Raises
+    ------
+    RegistryError
+        Naming the path, what it resolved to and the methods the role needs.
+    """
+    needs = ROLE_METHODS[role]
+    iface = _ROLE_INTERFACE[role]
+    listing = ", ".join(needs)
+    how = (
+        "an experiment file may only name a class by import path, so that a config cannot "
+        "run code; publish a factory under the entry point group "
+        f"{ENTRY_POINT_GROUP!r} or register it with experiments.register_plugin instead"
+    )
+    if not inspect.isclass(obj):
+        kind = "a module" if inspect.ismodule(obj) else f"a {type(obj).__name__}"
+        raise RegistryError(
+            f"{role} {path!r} resolves to {kind}, not a class implementing {iface} "
+            f"(method(s) {listing}): {how}"
+        )
+    missing = [m for m in needs if not _defines(obj, m)]
+    if missing:
+        raise RegistryError(
+            f"{role} {path!r} resolves to class {obj.__module__}.{obj.__qualname__}, which does "
+            f"not implement {iface}: it has no method {', '.join(missing)} (refused before "
+            f"anything was called; {how})"
+        )
+
+
 def _import_object(path: str) -> Any:
     module_name, _, attr = path.partition(":")
     if not module_name or not attr:
         raise RegistryError(f"import path {path!r} must look like 'package.module:Object'")
+    top = module_name.split(".", 1)[0]
+    if top in sys.stdlib_module_names:
+        raise RegistryError(
+            f"import path {path!r} names the standard-library module {top!r}: a plug-in "
+            "lives in the user's own module, and importing some standard modules has side "
+            "effects, so an experiment file may not import them (refused before importing)"
+        )
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
