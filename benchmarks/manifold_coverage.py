@@ -19,15 +19,14 @@ Usage::
     python benchmarks/manifold_coverage.py --quick --json out.json
     python benchmarks/manifold_coverage.py --docs docs      # choose where the docs go
 
-The data folder is ``$HANDSMC_SHARED_DATA`` or ``/work/shared/data/real_glove``
-(``--shared`` overrides).
+The data folder is ``$HANDSMC_SHARED_DATA``, else ``../shared/data/real_glove`` beside the
+clone (``--shared`` overrides; see :mod:`experiments.shared_data`).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -38,12 +37,12 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from experiments.shared_data import shared_data_dir  # noqa: E402
 from hand import manifolds  # noqa: E402
 from hand.glove import load_split  # noqa: E402
 from hand.joints import N_JOINTS  # noqa: E402
 from hand.motion_model import DEFAULT_SETTINGS, NaturalMotionModel, fit_pca, learn  # noqa: E402
 
-DEFAULT_SHARED = "/work/shared/data/real_glove"
 M_VALUES = (8, 16, 28, 64)
 METHODS = ("kmeans", "finger_state")
 THRESHOLDS = (5.0, 10.0)
@@ -230,7 +229,7 @@ def format_table(results: dict, split: str = "test") -> str:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--shared", default=os.environ.get("HANDSMC_SHARED_DATA", DEFAULT_SHARED))
+    ap.add_argument("--shared", default=str(shared_data_dir()))
     ap.add_argument("--json", type=Path, help="write the figures to this JSON file")
     ap.add_argument("--quick", action="store_true", help="small smoke run (M = 8, subsampled)")
     ap.add_argument(

@@ -19,14 +19,15 @@ Usage::
     python benchmarks/paper_comparison.py --max-sequences 8 --frames 150 --workers 2
     python benchmarks/paper_comparison.py --quick --json out.json   # smoke run (seconds)
 
-Data: ``--shared``, else ``$HANDSMC_SHARED_DATA``, else ``/work/shared/data/real_glove``;
-without the data the shipped test-subject excerpts are used (and the report says so).
+Data: ``--shared``, else ``$HANDSMC_SHARED_DATA``, else ``../shared/data/real_glove`` beside
+the clone (:mod:`experiments.shared_data`); without the data the shipped test-subject excerpts
+are used (and the report says so). The generated page names the folder without machine paths
+(:func:`experiments.shared_data.display_path`).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -41,6 +42,7 @@ if str(ROOT) not in sys.path:
 from experiments.io import atomic_write_text, write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
+from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
 from experiments.sweep import run_sweep  # noqa: E402
 
 METHODS = ("random_search_20d", "random_search_kd", "condensation_20d", "condensation_kd",
@@ -58,13 +60,13 @@ def sequences(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     shipped = [f"package://hand/data/trajectories/{n}.csv" for n in list_fixture_trajectories()]
     if args.quick:
         return shipped[:1], "one shipped test-subject excerpt (quick run)"
-    shared = args.shared or os.environ.get("HANDSMC_SHARED_DATA") or "/work/shared/data/real_glove"
+    shared = args.shared or str(shared_data_dir())
     try:
         from hand.glove import export_test_trajectories
 
         out = work / "trajectories"
         paths = sorted(out.glob("s*.csv")) or export_test_trajectories(out, shared)
-        note = f"all test-subject recordings ({len(paths)}) exported from {shared}"
+        note = f"all test-subject recordings ({len(paths)}) exported from {display_path(shared)}"
         paths = [str(p) for p in sorted(paths)]
     except FileNotFoundError:
         paths, note = shipped, "the shipped test-subject excerpts (no shared data found)"

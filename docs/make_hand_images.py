@@ -2,17 +2,17 @@
 
 ``python docs/make_hand_images.py``: the cardboard hand in a few poses (drawn over synthetic
 frames and on white, front faces green, back faces red), the 2-D figure and, when the shared
-CyberGlove data are found (``$HANDSMC_SHARED_DATA`` or ``/work/shared/data/real_glove``), the
-thumb-calibration figures with their numbers (``python docs/make_hand_images.py thumb``
-makes only those).
+CyberGlove data are found (``$HANDSMC_SHARED_DATA``, else ``../shared/data/real_glove``
+beside the clone), the thumb-calibration figures with their numbers
+(``python docs/make_hand_images.py thumb`` makes only those).
 """
 
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from experiments.shared_data import shared_data_dir
 from hand.hand_model import cardboard_hand, named_pose
 from hand.kinematics import ArticulatedModel
 from hand.observation import ObservationPipeline
@@ -22,7 +22,7 @@ from hand.synthetic import SyntheticRenderer
 
 OUT = Path(__file__).with_name("images")
 POSE = np.array([150.0, 122.0])
-SHARED = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
+SHARED = shared_data_dir()
 
 
 def crop(img: np.ndarray, k: int = 2) -> np.ndarray:

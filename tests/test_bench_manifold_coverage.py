@@ -3,27 +3,22 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from tests.shared_data import require_shared_data
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
 
 
-@pytest.mark.skipif(
-    not (SHARED / "west_hogan_cyberglove").is_dir(),
-    reason=f"shared CyberGlove data not found under {SHARED}",
-)
 def test_manifold_coverage_quick(tmp_path):
+    shared = require_shared_data()
     out = tmp_path / "coverage.json"
     docs = tmp_path / "docs"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "manifold_coverage.py"), "--quick",
-         "--shared", str(SHARED), "--json", str(out), "--docs", str(docs)],
+         "--shared", str(shared), "--json", str(out), "--docs", str(docs)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr

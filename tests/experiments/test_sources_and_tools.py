@@ -1,8 +1,6 @@
 """Sequence sources (frames folder), and the render / learn / export-trajectories commands."""
 
 import json
-import os
-from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
@@ -13,17 +11,15 @@ from experiments.errors import SequenceError
 from experiments.io import parse_csv
 from experiments.sequences import drift_path, read_frames, read_trajectory
 from hand.joints import JOINT_NAMES
+from tests.shared_data import require_shared_data
 
 from .conftest import write_trajectory
 
 
 @pytest.fixture
 def shared_data():
-    """The shared CyberGlove folder, or skip."""
-    path = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
-    if not (path / "west_hogan_cyberglove").is_dir():
-        pytest.skip(f"shared glove data not found at {path}")
-    return path
+    """The shared CyberGlove folder, or skip (fail on CI)."""
+    return require_shared_data()
 
 
 def test_render_command_writes_frames_overlays_and_truth(tiny_dir, tmp_path):

@@ -7,11 +7,7 @@ that the shipped fixtures and model keep it inside the hand.
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
-import pytest
 
 from hand.fixtures import list_fixture_trajectories, load_fixture_trajectory
 from hand.glove import (
@@ -25,8 +21,8 @@ from hand.hand_model import cardboard_hand
 from hand.joints import JOINT_LIMITS, JOINT_NAMES
 from hand.kinematics import ArticulatedModel
 from hand.motion_model import NaturalMotionModel
+from tests.shared_data import require_shared_data
 
-SHARED = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
 ROT = JOINT_NAMES.index("thumb_cmc_rot")
 
 
@@ -85,12 +81,8 @@ def test_shipped_model_bases_keep_the_thumb_inside_the_hand():
     assert _outside(_uncalibrate(theta)).sum() >= 10  # as learned before: b3, b24, ... outside
 
 
-@pytest.mark.skipif(
-    not (SHARED / "west_hogan_cyberglove").is_dir(),
-    reason=f"shared CyberGlove data not found under {SHARED}",
-)
 def test_training_frames_thumb_inside_the_hand():
-    trajectories, _ = load_r2g(SHARED, (1, 2, 3, 4, 5))
+    trajectories, _ = load_r2g(require_shared_data(), (1, 2, 3, 4, 5))
     theta = np.concatenate([t.angles for t in trajectories])
     assert abs(np.median(theta[:, ROT]) - 39.7) < 1.0  # was 80.8 deg uncalibrated
     outside = _outside(theta)

@@ -3,7 +3,6 @@ hand.trajectory, hand.fixtures)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -44,14 +43,12 @@ from hand.trajectory import (
     read_trajectory_csv,
     write_trajectory_csv,
 )
+from tests.shared_data import require_shared_data
 
 
 @pytest.fixture(scope="module")
 def glove_dir() -> Path:
-    path = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
-    if not (path / "west_hogan_cyberglove" / RAW_R2G_ANGLES).is_file():
-        pytest.skip(f"shared CyberGlove data not found under {path}")
-    return path
+    return require_shared_data(f"west_hogan_cyberglove/{RAW_R2G_ANGLES}")
 
 
 def _idx(name: str) -> int:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import networkx as nx
@@ -14,6 +13,7 @@ import hand.motion_model as mm
 from hand.joints import JOINT_NAMES, limits_array
 from hand.motion_model import NaturalMotionModel, fit_pca, learn
 from hand.motion_synthetic import generate_natural_motion, minimum_jerk
+from tests.shared_data import require_shared_data
 
 
 @pytest.fixture(scope="module")
@@ -132,9 +132,7 @@ def test_learn_is_deterministic_and_complete_graph(small_model):
 
 @pytest.mark.slow
 def test_rebuild_reproduces_shipped_file_exactly(tmp_path):
-    shared = Path(os.environ.get("HANDSMC_SHARED_DATA", "/work/shared/data/real_glove"))
-    if not (shared / "west_hogan_cyberglove").is_dir():
-        pytest.skip(f"shared CyberGlove data not found under {shared}")
+    shared = require_shared_data()
     out = tmp_path / "model.json"
     model = mm.rebuild_default(shared, out)
     shipped_file = Path(mm.__file__).parent / "data" / mm.DEFAULT_MODEL_FILE

@@ -1,0 +1,54 @@
+"""Shared data is found relative to the repository or through HANDSMC_SHARED_DATA, a missing
+folder skips locally and fails on CI, and generated pages name it without machine paths."""
+
+from pathlib import Path
+
+import pytest
+
+from experiments.shared_data import display_path, in_ci, repository_root, shared_data_dir
+from tests.shared_data import require_shared_data
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_default_is_beside_the_clone_and_the_variable_wins(monkeypatch, tmp_path):
+    monkeypatch.delenv("HANDSMC_SHARED_DATA", raising=False)
+    assert repository_root() == ROOT
+    assert shared_data_dir() == (ROOT.parent / "shared" / "data" / "real_glove").resolve()
+    monkeypatch.setenv("HANDSMC_SHARED_DATA", str(tmp_path))
+    assert shared_data_dir() == tmp_path
+
+
+def test_missing_data_skips_locally_and_fails_on_ci(monkeypatch, tmp_path):
+    monkeypatch.setenv("HANDSMC_SHARED_DATA", str(tmp_path / "nowhere"))
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="nowhere"):
+        require_shared_data()
+    monkeypatch.setenv("CI", "true")
+    assert in_ci()
+    with pytest.raises(pytest.fail.Exception, match="CI=true"):
+        require_shared_data()
+    (tmp_path / "nowhere" / "west_hogan_cyberglove").mkdir(parents=True)
+    assert require_shared_data() == tmp_path / "nowhere"
+
+
+def test_no_test_or_benchmark_hard_codes_a_machine_path():
+    offenders = []
+    for folder in ("tests", "benchmarks"):
+        for path in (ROOT / folder).rglob("*.py"):
+            if "/work/shared" in path.read_text(encoding="utf-8") and path.name != Path(
+                __file__
+            ).name:
+                offenders.append(str(path.relative_to(ROOT)))
+    assert not offenders, offenders
+
+
+def test_display_path_has_no_machine_part(monkeypatch):
+    monkeypatch.delenv("HANDSMC_SHARED_DATA", raising=False)
+    assert display_path(ROOT.parent / "shared" / "data" / "real_glove") == (
+        "../shared/data/real_glove"
+    )
+    assert display_path(ROOT / "benchmarks" / "out") == "benchmarks/out"
+    monkeypatch.setenv("HANDSMC_SHARED_DATA", "/srv/somewhere/real_glove")
+    assert display_path("/srv/somewhere/real_glove") == "$HANDSMC_SHARED_DATA"
+    assert display_path("/srv/other/x/y") == ".../x/y"
