@@ -6,19 +6,24 @@ wrapping it (the :class:`smc.Resampler` plug-in form). All of them
 * accept non-negative weights with any positive, finite sum (they normalise internally), so
   weights that sum to 1 only within float error are fine;
 * never select a particle of zero weight;
-* run in O(N) numpy passes (multinomial: O(N log N) for the search), no Python loop;
+* run in O(N) compiled passes (numba), no Python loop and no search;
 * return ``int64`` ancestor indices in ascending order (the ancestors are exchangeable, so the
   order carries no information a filter would use).
 
 The stratified and systematic schemes are computed from offspring *counts*: the number of
 points ``(j + U_j) / n`` below each cumulative weight has a closed form, so no search is
-needed.
+needed. Multinomial draws are generated sorted (exponential spacings) and matched to the
+cumulative weights by one merge. The random numbers come from the ``Generator`` in the
+same calls and amounts as before the compiled passes, and the arithmetic is the same, so a
+seed gives the same ancestors bit for bit.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import ClassVar
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -59,37 +64,188 @@ def _n_draws(n: int | None, default: int) -> int:
     return int(n)
 
 
-def _cdf(w: np.ndarray) -> np.ndarray:
-    """Normalised cumulative weights with the last entry exactly 1."""
-    c = np.cumsum(w)
-    # x / x == 1 exactly, so the last entry (and trailing zero weights) are exactly 1
-    c /= c[-1]
-    return c
+_jit = numba.njit(cache=True, nogil=True)
+_SCRATCH = threading.local()
 
 
-def _ancestors_from_boundaries(k: np.ndarray, n: int) -> np.ndarray:
-    """Ancestors from ``k[i]`` = number of draws with ancestor <= i (``k[-1] == n``).
+def _scratch(slot: int, size: int) -> np.ndarray:
+    """A float64 work buffer of ``size`` entries, kept per thread and grown as needed.
 
-    Draw ``j`` belongs to the first particle ``i`` with ``k[i] > j``, i.e. its ancestor is
-    ``#{i : k[i] <= j}``: a bincount followed by a cumulative sum.
+    Fresh multi-megabyte temporaries cost page faults on every call (about as much as the
+    resampling itself at N = 1e6), so the random numbers and the cumulative counts are
+    written into buffers that live between calls: two per thread, as large as the largest
+    N resampled.
     """
-    return np.cumsum(np.bincount(k[:-1], minlength=n + 1)[:n])
+    bufs = getattr(_SCRATCH, "bufs", None)
+    if bufs is None:
+        bufs = _SCRATCH.bufs = [np.empty(0), np.empty(0)]
+    if bufs[slot].shape[0] < size:
+        bufs[slot] = np.empty(size)
+    return bufs[slot][:size]
 
 
-def _multinomial_from_cdf(c: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """``n`` sorted i.i.d. draws from the CDF ``c`` (``c[-1] == 1``)."""
-    # n + 1 exponential spacings give n sorted uniforms in O(n) (no sort needed)
-    s = rng.standard_exponential(n + 1)
-    np.cumsum(s, out=s)
-    u = s[:n]
-    u *= 1.0 / s[n]
-    a = np.searchsorted(c, u, side="right")
-    if a[-1] >= c.shape[0]:
-        # u rounded to exactly 1.0 (probability ~1e-16): take the last particle of positive
-        # weight, the one whose interval ends at 1.
-        last = int(np.searchsorted(c, 1.0, side="left"))
-        a[a >= c.shape[0]] = last
-    return a
+# The kernels below never store the cumulative weights: they recompute the running sum
+# (in ``np.cumsum``'s order) in the pass that needs it, so at N = 1e6 each call reads the
+# weights twice and writes the ancestors once. ``c_i = run_i / total`` is the normalised CDF
+# of ``np.cumsum(w) / np.cumsum(w)[-1]`` bit for bit (its last entry exactly 1).
+
+
+@_jit
+def _total(w: np.ndarray) -> float:
+    """The last entry of ``np.cumsum(w)`` (a sequential sum)."""
+    total = 0.0
+    for i in range(w.shape[0]):
+        total += w[i]
+    return total
+
+
+@_jit
+def _fill(out: np.ndarray, start: int, stop: int, value: int) -> None:
+    for j in range(start, stop):
+        out[j] = value
+
+
+@_jit
+def _cumsum_inplace(s: np.ndarray) -> None:
+    total = 0.0
+    for j in range(s.shape[0]):
+        total += s[j]
+        s[j] = total
+
+
+@_jit
+def _multinomial(w: np.ndarray, s: np.ndarray, n: int, c: np.ndarray) -> np.ndarray:
+    """``n`` sorted i.i.d. draws with probabilities ``w`` from ``n + 1`` standard
+    exponentials ``s`` (overwritten); ``c`` is ``N + 1`` entries of scratch space.
+
+    Their cumulative sums divided by the last are ``n`` sorted uniforms ``u_j`` (no sort
+    needed); ancestor ``j`` is ``#{i : c_i <= u_j}`` (``searchsorted(side="right")``), found
+    by one branch-free merge. A ``u_j`` rounded to exactly 1.0 (probability ~1e-16) takes
+    the last particle of positive weight, the first whose ``c_i`` is 1.
+    """
+    _cumsum_inplace(s)
+    inv = 1.0 / s[n]
+    for j in range(n):
+        s[j] *= inv
+    big = w.shape[0]
+    total = 0.0
+    for i in range(big):
+        total += w[i]
+        c[i] = total
+    for i in range(big):
+        c[i] = c[i] / total
+    c[big] = np.inf  # sentinel: the merge never runs past it
+    out = np.empty(n, dtype=np.int64)
+    i = 0
+    j = 0
+    while j < n:
+        take = c[i] <= s[j]
+        out[j] = i
+        i += take
+        j += 1 - take
+    if out[n - 1] >= big:  # u == 1.0
+        last = 0
+        while c[last] < 1.0:
+            last += 1
+        for j in range(n):
+            if out[j] >= big:
+                out[j] = last
+    return out
+
+
+@_jit
+def _from_counts(k: np.ndarray, m: int) -> np.ndarray:
+    """Ancestors from ``k[i]`` = number of draws with ancestor <= i (non-decreasing, ``k[-2]
+    == m``; ``k[-1]`` a sentinel > m): draw ``j`` descends from the first ``i`` with ``k[i]
+    > j``, found by one branch-free merge of the counts with ``0 .. m - 1``."""
+    out = np.empty(m, dtype=np.int64)
+    i = 0
+    j = 0
+    while j < m:
+        take = k[i] <= j
+        out[j] = i
+        i += take
+        j += 1 - take
+    return out
+
+
+@_jit
+def _stratified(w: np.ndarray, u: np.ndarray, m: int, k: np.ndarray) -> np.ndarray:
+    """Ancestors from the counts ``k_i = floor(m c_i) + [u[floor(m c_i)] < frac(m c_i)]``
+    (``u[m]`` is a sentinel > 1, so ``k_{N-1} = m``); ``k`` is ``N + 1`` int64 of scratch."""
+    total = _total(w)
+    n = w.shape[0]
+    run = 0.0
+    for i in range(n):
+        run += w[i]
+        x = (run / total) * m
+        ki = int(x)  # floor, since x >= 0
+        x -= ki
+        k[i] = ki + (u[ki] < x)
+    k[n] = m + 1
+    return _from_counts(k, m)
+
+
+@_jit
+def _systematic(w: np.ndarray, shift: float, m: int, k: np.ndarray) -> np.ndarray:
+    """Ancestors from the counts ``k_i = max(ceil(m c_i - U), 0)`` (``k_{N-1} = m``); ``k``
+    is ``N + 1`` int64 of scratch."""
+    total = _total(w)
+    n = w.shape[0]
+    run = 0.0
+    for i in range(n):
+        run += w[i]
+        k[i] = max(int(np.ceil((run / total) * m - shift)), 0)
+    k[n - 1] = m
+    k[n] = m + 1
+    return _from_counts(k, m)
+
+
+@_jit
+def _residual_counts(w: np.ndarray, scale: float) -> tuple[int, float]:
+    """``sum_i floor(scale w_i)`` and the sequential sum of the fractional parts."""
+    copies = 0
+    frac_total = 0.0
+    for i in range(w.shape[0]):
+        nw = w[i] * scale
+        base = np.floor(nw)
+        copies += int(base)
+        frac_total += nw - base
+    return copies, frac_total
+
+
+@_jit
+def _residual(w: np.ndarray, scale: float, frac_total: float, s: np.ndarray, rest: int, m: int):
+    """``floor(scale w_i)`` copies of each particle plus ``rest`` multinomial draws with
+    probabilities proportional to the fractional parts (from the exponentials ``s``,
+    overwritten), merged into ``m`` ascending ancestors in one pass."""
+    if rest > 0:
+        _cumsum_inplace(s)
+        inv = 1.0 / s[rest]
+        overflow = 0  # draws rounded to u == 1.0: they go to the first i with c_i == 1
+        while overflow < rest and s[rest - 1 - overflow] * inv >= 1.0:
+            overflow += 1
+    out = np.empty(m, dtype=np.int64)
+    done = 0
+    j = 0
+    run = 0.0
+    pending = rest > 0 and overflow > 0
+    for i in range(w.shape[0]):
+        nw = w[i] * scale
+        base = np.floor(nw)
+        count = int(base)
+        if rest > 0:
+            run += nw - base
+            ci = run / frac_total
+            while j < rest - overflow and s[j] * inv < ci:
+                j += 1
+                count += 1
+            if pending and ci >= 1.0:
+                count += overflow
+                pending = False
+        _fill(out, done, done + count, i)
+        done += count
+    return out
 
 
 def multinomial_resample(
@@ -118,7 +274,9 @@ def multinomial_resample(
     [1, 1, 1]
     """
     w = _weights_array(weights)
-    return _multinomial_from_cdf(_cdf(w), _n_draws(n, w.shape[0]), rng)
+    m = _n_draws(n, w.shape[0])
+    s = rng.standard_exponential(out=_scratch(0, m + 1))
+    return _multinomial(w, s, m, _scratch(1, w.shape[0] + 1))
 
 
 def stratified_resample(
@@ -147,15 +305,10 @@ def stratified_resample(
     """
     w = _weights_array(weights)
     m = _n_draws(n, w.shape[0])
-    u = np.empty(m + 1)
+    u = _scratch(0, m + 1)
     rng.random(out=u[:m])
     u[m] = 2.0  # sentinel: the count at c == 1 is exactly m
-    x = _cdf(w)
-    x *= m
-    k = x.astype(np.int64)  # floor, since x >= 0
-    x -= k
-    k += u[k] < x
-    return _ancestors_from_boundaries(k, m)
+    return _stratified(w, u, m, _scratch(1, w.shape[0] + 1).view(np.int64))
 
 
 def systematic_resample(
@@ -186,15 +339,8 @@ def systematic_resample(
     """
     w = _weights_array(weights)
     m = _n_draws(n, w.shape[0])
-    x = _cdf(w)
-    x *= m
-    x -= rng.random()
     # #{j >= 0 : j + U < n c} = ceil(n c - U)
-    np.ceil(x, out=x)
-    k = x.astype(np.int64)
-    np.maximum(k, 0, out=k)
-    k[-1] = m
-    return _ancestors_from_boundaries(k, m)
+    return _systematic(w, rng.random(), m, _scratch(1, w.shape[0] + 1).view(np.int64))
 
 
 def residual_resample(
@@ -224,17 +370,13 @@ def residual_resample(
     """
     w = _weights_array(weights)
     m = _n_draws(n, w.shape[0])
-    nw = w * (m / float(np.sum(w)))
-    base = np.floor(nw)
-    counts = base.astype(np.int64)
-    rest = m - int(np.sum(counts))
-    if rest > 0:
-        frac = nw - base
-        extra = _multinomial_from_cdf(_cdf(frac), rest, rng)
-        counts += np.bincount(extra, minlength=w.shape[0])
-    elif rest < 0:  # impossible unless m is astronomically large; guard the invariant
+    scale = m / float(np.sum(w))
+    copies, frac_total = _residual_counts(w, scale)
+    rest = m - int(copies)
+    if rest < 0:  # impossible unless m is astronomically large; guard the invariant
         raise ArithmeticError("residual resampling: deterministic counts exceed n")
-    return np.repeat(np.arange(w.shape[0], dtype=np.int64), counts)
+    s = rng.standard_exponential(out=_scratch(0, rest + 1)) if rest > 0 else np.zeros(1)
+    return _residual(w, scale, frac_total, s, rest, m)
 
 
 def offspring_counts(ancestors: np.ndarray, n_particles: int) -> np.ndarray:

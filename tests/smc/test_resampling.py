@@ -150,3 +150,33 @@ def test_properties_on_arbitrary_weights(weights, seed, eps, name):
         assert np.all(np.abs(counts - nw) < 2.0 + 1e-9)
     if name == "residual":
         assert np.all(counts >= np.floor(nw * (1 - 1e-12)))
+
+
+def test_draws_rounded_to_one_go_to_the_last_particle_of_positive_weight():
+    from smc import resampling as rs
+
+    w = np.array([0.2, 0.5, 0.3, 0.0, 0.0])
+    s = np.array([0.4, 0.3, 0.2, 0.1, 0.0])  # the last spacing 0: u_3 == 1.0 exactly
+    a = rs._multinomial(w, s.copy(), 4, np.empty(w.size + 1))
+    c = np.cumsum(w) / w.sum()
+    u = np.cumsum(s)[:4] / np.cumsum(s)[4]
+    want = np.searchsorted(c, u, side="right")
+    want[want >= w.size] = np.searchsorted(c, 1.0, side="left")
+    assert u[-1] == 1.0 and a.tolist() == want.tolist() == [1, 2, 2, 2]
+    # residual: floor(4 w) = (1, 1, 1, 0) copies, 1 draw on the fractional parts (0.2, 0.8)
+    # with u == 1.0: it goes to particle 1, the last of positive fractional part
+    w = np.array([0.3, 0.45, 0.25, 0.0])
+    scale = 4 / float(np.sum(w))
+    copies, frac_total = rs._residual_counts(w, scale)
+    got = rs._residual(w, scale, frac_total, np.array([0.7, 0.0]), 4 - copies, 4)
+    assert copies == 3 and got.tolist() == [0, 1, 1, 2]
+
+
+def test_scratch_buffers_do_not_leak_between_sizes():
+    rng = np.random.default_rng(3)
+    big, small = rng.random(5000), rng.random(7)
+    for name, fn in sorted(SCHEMES.items()):
+        fresh = [fn(w, np.random.default_rng(9)) for w in (small, big, small)]
+        again = [fn(w, np.random.default_rng(9)) for w in (big, small, big)]
+        assert np.array_equal(fresh[0], again[1]) and np.array_equal(fresh[2], again[1])
+        assert np.array_equal(fresh[1], again[0]) and np.array_equal(again[0], again[2]), name
