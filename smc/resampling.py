@@ -73,12 +73,12 @@ def _scratch(slot: int, size: int) -> np.ndarray:
 
     Fresh multi-megabyte temporaries cost page faults on every call (about as much as the
     resampling itself at N = 1e6), so the random numbers and the cumulative counts are
-    written into buffers that live between calls: two per thread, as large as the largest
-    N resampled.
+    written into buffers that live between calls: up to three per thread, as large as the
+    largest N resampled.
     """
     bufs = getattr(_SCRATCH, "bufs", None)
     if bufs is None:
-        bufs = _SCRATCH.bufs = [np.empty(0), np.empty(0)]
+        bufs = _SCRATCH.bufs = [np.empty(0), np.empty(0), np.empty(0)]
     if bufs[slot].shape[0] < size:
         bufs[slot] = np.empty(size)
     return bufs[slot][:size]
@@ -215,37 +215,54 @@ def _residual_counts(w: np.ndarray, scale: float) -> tuple[int, float]:
 
 
 @_jit
-def _residual(w: np.ndarray, scale: float, frac_total: float, s: np.ndarray, rest: int, m: int):
+def _residual(
+    w: np.ndarray, scale: float, frac_total: float, s: np.ndarray, rest: int, m: int,
+    c: np.ndarray, k: np.ndarray,
+) -> np.ndarray:  # fmt: skip
     """``floor(scale w_i)`` copies of each particle plus ``rest`` multinomial draws with
-    probabilities proportional to the fractional parts (from the exponentials ``s``,
-    overwritten), merged into ``m`` ascending ancestors in one pass."""
+    probabilities proportional to the fractional parts (from ``rest + 1`` exponentials
+    ``s``, overwritten), as ``m`` ascending ancestors; ``c`` (float) and ``k`` (int64) are
+    ``N + 1`` entries of scratch space.
+
+    The draws are counted per particle by one branch-free merge of their sorted uniforms
+    with the fractional parts' CDF (as :func:`_multinomial` assigns them); a draw rounded to
+    u == 1.0 goes to the first particle whose CDF is 1.
+    """
+    n = w.shape[0]
+    for i in range(n + 1):
+        k[i] = 0
     if rest > 0:
         _cumsum_inplace(s)
         inv = 1.0 / s[rest]
-        overflow = 0  # draws rounded to u == 1.0: they go to the first i with c_i == 1
-        while overflow < rest and s[rest - 1 - overflow] * inv >= 1.0:
-            overflow += 1
-    out = np.empty(m, dtype=np.int64)
+        for j in range(rest):
+            s[j] *= inv
+        run = 0.0
+        for i in range(n):
+            nw = w[i] * scale
+            run += nw - np.floor(nw)
+            c[i] = run
+        for i in range(n):
+            c[i] = c[i] / frac_total
+        c[n] = np.inf  # sentinel
+        i = 0
+        j = 0
+        while j < rest:
+            take = c[i] <= s[j]
+            k[i] += 1 - take
+            i += take
+            j += 1 - take
+        if k[n] > 0:  # u == 1.0
+            last = 0
+            while c[last] < 1.0:
+                last += 1
+            k[last] += k[n]
+    # k_i = number of draws with ancestor <= i
     done = 0
-    j = 0
-    run = 0.0
-    pending = rest > 0 and overflow > 0
-    for i in range(w.shape[0]):
-        nw = w[i] * scale
-        base = np.floor(nw)
-        count = int(base)
-        if rest > 0:
-            run += nw - base
-            ci = run / frac_total
-            while j < rest - overflow and s[j] * inv < ci:
-                j += 1
-                count += 1
-            if pending and ci >= 1.0:
-                count += overflow
-                pending = False
-        _fill(out, done, done + count, i)
-        done += count
-    return out
+    for i in range(n):
+        done += int(np.floor(w[i] * scale)) + k[i]
+        k[i] = done
+    k[n] = m + 1
+    return _from_counts(k, m)
 
 
 def multinomial_resample(
@@ -376,7 +393,10 @@ def residual_resample(
     if rest < 0:  # impossible unless m is astronomically large; guard the invariant
         raise ArithmeticError("residual resampling: deterministic counts exceed n")
     s = rng.standard_exponential(out=_scratch(0, rest + 1)) if rest > 0 else np.zeros(1)
-    return _residual(w, scale, frac_total, s, rest, m)
+    big = w.shape[0] + 1
+    return _residual(
+        w, scale, frac_total, s, rest, m, _scratch(1, big), _scratch(2, big).view(np.int64)
+    )
 
 
 def offspring_counts(ancestors: np.ndarray, n_particles: int) -> np.ndarray:

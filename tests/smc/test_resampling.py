@@ -168,7 +168,8 @@ def test_draws_rounded_to_one_go_to_the_last_particle_of_positive_weight():
     w = np.array([0.3, 0.45, 0.25, 0.0])
     scale = 4 / float(np.sum(w))
     copies, frac_total = rs._residual_counts(w, scale)
-    got = rs._residual(w, scale, frac_total, np.array([0.7, 0.0]), 4 - copies, 4)
+    scratch = np.empty(w.size + 1), np.empty(w.size + 1, dtype=np.int64)
+    got = rs._residual(w, scale, frac_total, np.array([0.7, 0.0]), 4 - copies, 4, *scratch)
     assert copies == 3 and got.tolist() == [0, 1, 1, 2]
 
 
