@@ -36,6 +36,7 @@ __all__ = [
     "RenderConfig",
     "InitialPoseConfig",
     "SequenceConfig",
+    "SmootherConfig",
     "MethodConfig",
     "MetricsConfig",
     "OutputConfig",
@@ -216,6 +217,22 @@ def _check_plugin(role: str, spec: PluginSpec, info: ValidationInfo) -> PluginSp
     return PluginSpec(name=spec.name, params=params)
 
 
+class SmootherConfig(StrictModel):
+    """Smoothed estimates beside the filtered ones (``methods[i].smoother``; off when absent).
+
+    ``lag: null`` smooths every frame with all the data (forward filtering-backward
+    simulation, :func:`smc.backward_simulation`: the run keeps every frame's particles,
+    ``T N (D + 2)`` numbers); an integer ``L`` estimates frame ``t`` from frames up to
+    ``t + L`` (:class:`smc.FixedLagSmoother`: keeps ``L + 1`` frames, for long sequences).
+    The smoother draws from its own generator, so the filtered results do not change.
+    """
+
+    n_trajectories: int = Field(100, ge=1, description="backward trajectories M drawn")
+    lag: int | None = Field(
+        None, ge=0, description="null: the whole sequence; L: frame t from frames up to t + L"
+    )
+
+
 class MethodConfig(StrictModel):
     """One tracking method: a state space, plug-ins, weighting, N and the ESS threshold."""
 
@@ -247,6 +264,9 @@ class MethodConfig(StrictModel):
     n_particles: int = Field(ge=1)
     ess_threshold: float = Field(
         0.5, ge=0.0, le=1.0, description="resample when ESS/N < this; 1.0 = every step"
+    )
+    smoother: SmootherConfig | None = Field(
+        None, description="also write smoothed estimates (off when absent); see SmootherConfig"
     )
 
     @field_validator("name")

@@ -267,6 +267,9 @@ def run_experiment(
         for p in ok:
             atomic_write_text(out / m.name / f"trajectory_seed{p['seed']}.csv",
                               p["trajectory_csv"])  # fmt: skip
+            if p.get("smoothed_trajectory_csv"):  # methods[i].smoother
+                atomic_write_text(out / m.name / f"smoothed_trajectory_seed{p['seed']}.csv",
+                                  p["smoothed_trajectory_csv"])  # fmt: skip
         for p in payloads:
             if p["method"] == m.name and p.get("status") != "ok":
                 atomic_write_text(out / m.name / f"error_seed{p['seed']}.txt", p["traceback"])

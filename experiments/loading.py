@@ -454,10 +454,18 @@ def config_hash(config: ExperimentConfig | Mapping[str, Any], length: int = 16) 
     """A stable hash of everything that determines results.
 
     ``name``, ``description``, ``output`` and ``grid`` are left out: they change where and how
-    results are shown, not what they are.
+    results are shown, not what they are. A method's ``smoother`` is left out when it is
+    off (``null``), so configs written before the option existed keep their hash.
     """
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else dict(config)
     for k in ("name", "description", "output", "grid"):
         data.pop(k, None)
+    if isinstance(data.get("methods"), list):
+        data["methods"] = [
+            {k: v for k, v in m.items() if not (k == "smoother" and v is None)}
+            if isinstance(m, dict)
+            else m
+            for m in data["methods"]
+        ]
     blob = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:length]

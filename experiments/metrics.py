@@ -392,6 +392,8 @@ _AGGREGATED = (
     "recovered_frames",
     "degenerate_fraction",
     "median_ess",
+    "smoothed_mean_joint_error_deg",  # only in runs of a method with a smoother
+    "smoothed_mean_tip_error_px",
 )
 
 

@@ -26,6 +26,7 @@ from experiments.metrics import DEGENERATE_ESS, aggregate_runs, is_degenerate, r
 __all__ = [
     "method_summaries",
     "format_table",
+    "format_smoothing_table",
     "write_run_report",
     "plot_per_frame",
     "write_sweep_report",
@@ -253,6 +254,34 @@ def format_table(
     return "\n".join(lines) + "\n"
 
 
+def format_smoothing_table(summaries: Mapping[str, Mapping[str, Any]]) -> str:
+    """The filtered and the smoothed errors of the methods with a ``smoother`` (Markdown).
+
+    Empty when no method has one. Errors are means over frames and runs (``-`` without
+    truth); the smoothed estimate of frame ``t`` uses the frames after it too.
+    """
+    rows = []
+    for name, m in summaries.items():
+        a = m.get("aggregate") or {}
+        kinds = {s.get("smoother") for s in (m.get("per_seed") or {}).values()} - {None}
+        if not kinds:
+            continue
+        rows.append(
+            "| " + " | ".join([
+                name, ", ".join(sorted(kinds)),
+                _fmt(a.get("mean_joint_error_deg")), _fmt(a.get("smoothed_mean_joint_error_deg")),
+                _fmt(a.get("mean_tip_error_px")), _fmt(a.get("smoothed_mean_tip_error_px")),
+            ]) + " |"
+        )  # fmt: skip
+    if not rows:
+        return ""
+    head = (
+        "| method | smoother | joint err filtered (deg) | joint err smoothed (deg) "
+        "| tip err filtered (px) | tip err smoothed (px) |\n|---|---|---|---|---|---|"
+    )
+    return "\n".join([head, *rows]) + "\n"
+
+
 def _savefig(fig: Any, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=110, bbox_inches="tight")
@@ -345,6 +374,9 @@ def write_run_report(
                "ranking": ranked, "ranking_criterion": RANKING}  # fmt: skip
     write_json(out_dir / "summary.json", summary)
     table = format_table(summaries)
+    smoothing = format_smoothing_table(summaries)  # methods with a smoother: both errors
+    if smoothing:
+        table = f"{table}\nSmoothed estimates (frame t from later frames too):\n\n{smoothing}"
     images = []
     if plots and any(p.get("status") == "ok" for p in payloads):
         images = plot_per_frame(payloads, out_dir, seq.get("threshold_px"))

@@ -36,6 +36,7 @@ from experiments.metrics import (
 )
 from experiments.registry import Registry, default_registry
 from experiments.sequences import Sequence, build_object, load_sequence
+from experiments.smoothing import SmoothedEstimate, make_smoother
 
 __all__ = ["RunResult", "run_single", "derive_seed", "build_state_space", "build_filter"]
 
@@ -68,6 +69,8 @@ class RunResult:
     timing: dict[str, float]
     #: (T, J) the posterior's weighted standard deviation of each joint angle, degrees
     estimate_std: np.ndarray | None = None
+    #: the smoothed estimate, when the method has a ``smoother`` (None otherwise)
+    smoothed: SmoothedEstimate | None = None
 
     def trajectory_columns(self) -> dict[str, np.ndarray]:
         """The estimated joint angles as a trajectory CSV's columns (joint names, degrees).
@@ -94,7 +97,21 @@ class RunResult:
         if self.estimate_std is not None:
             for i, name in enumerate(self.joint_names):
                 cols[f"std_{name}"] = self.estimate_std[:, i]
+        if self.smoothed is not None:
+            sm = self.smoothed
+            cols["smoothed_joint_error_deg"] = sm.joint_error
+            cols["smoothed_tip_error_px"] = sm.tip_error
+            for i, lab in enumerate(self.pose_labels):
+                cols[f"smoothed_{lab}"] = sm.pose[:, i]
+            for i, name in enumerate(self.joint_names):
+                cols[f"smoothed_{name}"] = sm.angles[:, i]
         return cols
+
+    def smoothed_trajectory_columns(self) -> dict[str, np.ndarray] | None:
+        """The smoothed joint angles as a trajectory CSV's columns (``None`` without)."""
+        if self.smoothed is None:
+            return None
+        return {name: self.smoothed.angles[:, i] for i, name in enumerate(self.joint_names)}
 
     def to_payload(self) -> dict[str, Any]:
         """A picklable, JSON-friendly record (``frames_csv`` text and small arrays)."""
@@ -115,6 +132,17 @@ class RunResult:
                 "estimate_pose": self.estimate_pose,
             },
             "timing": self.timing,
+            **(
+                {}
+                if self.smoothed is None
+                else {
+                    "smoothed_trajectory_csv": format_csv(self.smoothed_trajectory_columns()),
+                    "smoothed_arrays": {
+                        "tip_error": self.smoothed.tip_error,
+                        "joint_error": self.smoothed.joint_error,
+                    },
+                }
+            ),
         }
 
 
@@ -298,6 +326,7 @@ def run_single(
     sequence = _with_fresh_caches(_cached_sequence(config))
     t_seq = time.perf_counter() - t0
     pf, space, plugins = build_filter(config, method, seed, sequence, model, spec, registry)
+    smoother = make_smoother(method, plugins["prior"], seed)  # None unless methods[i].smoother
     centred = [p for p in (plugins["prior"], plugins["proposal"]) if hasattr(p, "set_center")]
 
     T = sequence.n_frames
@@ -319,6 +348,8 @@ def run_single(
                 p.set_center(means[t - 1] if t > 0 else None)
             step = pf.step(sequence.observations[t])
             means[t] = pf.particles.mean
+            if smoother is not None:
+                smoother.push(pf.particles)
             spread[t] = _joint_spread(space, pf.particles, n_joints)
             ess[t] = step.ess
             resampled[t] = bool(step.resampled)
@@ -331,6 +362,7 @@ def run_single(
         if bar is not None:
             bar.close()
     t_filter = time.perf_counter() - t1
+    smoothed = smoother.finish(space, model, sequence) if smoother is not None else None
 
     est_angles, est_pose = space.to_render(means)
     joint_err = np.full(T, np.nan)
@@ -348,6 +380,8 @@ def run_single(
         joint_err, tip_err, t_filter, method.n_particles, hl_px, m.lost_fraction, m.lost_run,
         ess=ess,
     )  # fmt: skip
+    if smoothed is not None:
+        summary.update(smoothed.summary())
     seq_info = {
         "name": sequence.name,
         "source": config.sequence.source,
@@ -378,8 +412,10 @@ def run_single(
         resampled=resampled,
         log_evidence_increments=dlogz,
         summary=summary,
-        timing={"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0},
+        timing={"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0,
+                **({"smoother_s": smoothed.seconds} if smoothed is not None else {})},
         estimate_std=spread,
+        smoothed=smoothed,
     )
 
 

@@ -94,6 +94,9 @@ header = ",".join(model.joint_names)
 np.savetxt("figure_motion.csv", truth, fmt="%.4f", delimiter=",", header=header, comments="")
 # ...next to the experiment file, then `handsmc run other_object.yaml --out runs/figure`.
 shutil.copy(Path(__file__).with_name("other_object.yaml"), "other_object.yaml")
+# (docs/examples/figure_motion.csv ships this motion, for the commands run from the root)
+shipped = np.loadtxt(Path(__file__).with_name("figure_motion.csv"), delimiter=",", skiprows=1)
+np.testing.assert_allclose(truth, shipped[:N_FRAMES], atol=1e-4)
 
 from experiments.cli import main
 

@@ -1,7 +1,8 @@
 # Tutorial 2 as an experiment file: track the shipped 2-D human figure.
 # figure_motion.csv (a header of the figure's 9 joint names, degrees, one row per frame)
-# sits next to this file; docs/examples/other_object.py writes one.
-#   handsmc run other_object.yaml --out runs/figure
+# sits next to this file (docs/examples/other_object.py writes the same motion). Relative
+# paths resolve against this file's folder, so from the repository root:
+#   handsmc run docs/examples/other_object.yaml --out runs/figure
 name: figure2d_tracking
 description: CONDENSATION on the planar human figure of hand/specs/figure2d.yaml.
 object: {kind: spec, path: package://hand/specs/figure2d.yaml}

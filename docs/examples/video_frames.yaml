@@ -1,5 +1,7 @@
-# Tutorial 5: track a folder of real frames (here: frames/ next to this file).
-#   handsmc run video_frames.yaml --out runs/video
+# Tutorial 5: track a folder of real frames (here: frames/ next to this file; relative paths
+# resolve against this file's folder). docs/examples/video_frames.py renders the frames and
+# copies this file beside them; then, from the repository root:
+#   handsmc run tutorial-output/video_frames/video_frames.yaml --out runs/video
 # Real images carry no ground truth: the tracker needs the state of the first frame, and the
 # metrics need a joint-angle trajectory (truth_path, optional; without it only the estimate
 # and the diagnostics are written).
