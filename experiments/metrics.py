@@ -384,6 +384,7 @@ def summarise_run(
 
 
 _AGGREGATED = (
+    "evals_per_frame",
     "tracked_fraction",
     "mean_joint_error_deg",
     "mean_tip_error_px",

@@ -257,6 +257,7 @@ def _heavy_tailed(
     tail_prob: float = 0.1,
     tail_scale: float = 4.0,
     reset_prob: float = 0.0,
+    off_subspace_sigma_deg: float | None = None,
     sigma_translation_px: float = 2.0,
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
@@ -268,9 +269,14 @@ def _heavy_tailed(
     space; the pose sigmas for the pose). With ``reset_prob > 0`` each branch (finger) of a
     joint-space state, or the whole configuration, is redrawn from the natural-motion model
     with that probability per frame (recovery after a loss).
+
+    ``off_subspace_sigma_deg`` (joint space): the step is ``sigma_deg`` along the learned
+    configuration axes and this (smaller) value off them, a full covariance, with one burst
+    scale for the whole state (:class:`hand.priors.GaussianScaleMixturePrior`; not for the
+    partitioned update, no resets).
     """
     from hand.natural_prior import ppca_covariance
-    from hand.priors import ScaleMixturePrior
+    from hand.priors import GaussianScaleMixturePrior, ScaleMixturePrior
 
     p = state_space.pose_dim
     sig = np.empty(state_space.dim)
@@ -278,6 +284,20 @@ def _heavy_tailed(
     ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
     if ps is not None:
         sig[:p] = ps
+    if off_subspace_sigma_deg is not None:
+        if state_space.kind != "joint":
+            raise ValueError("off_subspace_sigma_deg needs state_space: joint")
+        if not off_subspace_sigma_deg > 0:
+            raise ValueError(
+                f"off_subspace_sigma_deg must be positive, got {off_subspace_sigma_deg}"
+            )
+        if reset_prob > 0:
+            raise ValueError("off_subspace_sigma_deg and reset_prob cannot be combined")
+        axes = np.asarray(motion_model.components, dtype=float)
+        on = axes.T @ axes
+        cov = np.diag(sig**2)
+        cov[p:, p:] = sigma_deg**2 * on + off_subspace_sigma_deg**2 * (np.eye(on.shape[0]) - on)
+        return GaussianScaleMixturePrior(state_space, cov, tail_prob, tail_scale)
     if reset_prob <= 0:
         return ScaleMixturePrior(state_space, sig, tail_prob, tail_scale)
     mean = np.zeros(state_space.dim)

@@ -336,6 +336,7 @@ def run_single(
     ess = np.empty(T)
     resampled = np.zeros(T, dtype=bool)
     dlogz = np.empty(T)
+    evals = np.zeros(T, dtype=np.int64)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -347,6 +348,11 @@ def run_single(
             for p in centred:
                 p.set_center(means[t - 1] if t > 0 else None)
             step = pf.step(sequence.observations[t])
+            # this run's copy of the frame's memo (silhouette blur, padded edge map) is not
+            # read again: dropping it keeps a run's memory flat in the number of frames
+            cache = getattr(sequence.observations[t], "cache", None)
+            if isinstance(cache, dict):
+                cache.clear()
             means[t] = pf.particles.mean
             if smoother is not None:
                 smoother.push(pf.particles)
@@ -354,6 +360,7 @@ def run_single(
             ess[t] = step.ess
             resampled[t] = bool(step.resampled)
             dlogz[t] = step.log_evidence_increment
+            evals[t] = step.n_likelihood_evals
             if bar is not None:
                 bar.update(1)
             if on_frame is not None:
@@ -380,6 +387,9 @@ def run_single(
         joint_err, tip_err, t_filter, method.n_particles, hl_px, m.lost_fraction, m.lost_run,
         ess=ess,
     )  # fmt: skip
+    # the budget trackers are compared at: likelihood evaluations per frame (MCMC moves and
+    # partial likelihoods count), frame 0 excluded (its initialisation is a plain weighting)
+    summary["evals_per_frame"] = float(evals[1:].mean()) if T > 1 else float(evals[0])
     if smoothed is not None:
         summary.update(smoothed.summary())
     seq_info = {

@@ -1028,6 +1028,12 @@ class CombinedLikelihood:
         Groups of link indices for :meth:`log_likelihood_parts` (one column per group);
         default: the model's branches (:func:`hand.partitions.branch_partitions`: palm,
         thumb, index, middle, ring, little for the hand).
+    prior
+        Optional state potential added after tempering, e.g. a
+        :class:`hand.natural_prior.NaturalPosePrior` (the natural-motion model as a soft
+        prior); anything with ``log_density(states) -> (N,)`` and, for
+        :meth:`log_likelihood_parts`, ``log_density_parts(states) -> (N, K)`` over the same
+        parts.
     """
 
     def __init__(
@@ -1035,7 +1041,11 @@ class CombinedLikelihood:
         terms: Sequence[tuple[_ProjectedLikelihood, float]],
         temperature: float = 1.0,
         parts: Sequence[Sequence[int]] | None = None,
+        prior: Any = None,
     ) -> None:
+        if prior is not None and not callable(getattr(prior, "log_density", None)):
+            raise TypeError(f"prior must have a log_density method, got {type(prior).__name__}")
+        self.prior = prior
         if not (isinstance(temperature, int | float) and math.isfinite(temperature)):
             raise TypeError(f"temperature must be a positive number, got {temperature!r}")
         if not temperature > 0:
@@ -1088,8 +1098,7 @@ class CombinedLikelihood:
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """``sum_i w_i log p_i(z | states[n])``: ``(N, D) -> (N,)``."""
-        batch = self.terms[0][0].project(states)
-        return self.log_likelihood_projected(batch, observation)
+        return self.log_likelihood_projected(self.project(states), observation)
 
     def log_likelihood_projected(self, batch: ProjectedStates, observation: Any) -> np.ndarray:
         """The same from already projected states."""
@@ -1102,7 +1111,23 @@ class CombinedLikelihood:
                 total += w * lik.log_likelihood_projected(batch, observation)
         if self.temperature != 1.0:
             total /= self.temperature
+        if self.prior is not None:
+            total += self._prior_values(batch, False)
         return total
+
+    def _prior_values(self, batch: ProjectedStates, parts: bool) -> np.ndarray:
+        states = batch.cache.get("states")
+        if states is None:
+            raise ValueError("the state prior needs the states: project them with project()")
+        if parts:
+            return self.prior.log_density_parts(states)
+        return self.prior.log_density(states)
+
+    def project(self, states: np.ndarray) -> ProjectedStates:
+        """Project ``(N, D)`` states once (the states are kept for the state prior)."""
+        batch = self.terms[0][0].project(states)
+        batch.cache["states"] = np.asarray(states, dtype=float)
+        return batch
 
     def link_groups(self) -> list[np.ndarray]:
         """The link-index groups of :meth:`log_likelihood_parts`."""
@@ -1144,7 +1169,16 @@ class CombinedLikelihood:
         likelihood at the end, so they need not sum to it exactly.
         """
         per = self.log_likelihood_links(states, observation)
-        return np.stack([per[:, g].sum(axis=1) for g in self.link_groups()], axis=1)
+        out = np.stack([per[:, g].sum(axis=1) for g in self.link_groups()], axis=1)
+        if self.prior is not None:
+            extra = self.prior.log_density_parts(np.asarray(states, dtype=float))
+            if extra.shape != out.shape:
+                raise ValueError(
+                    f"prior.log_density_parts gives {extra.shape[1]} parts, the likelihood "
+                    f"{out.shape[1]}: build the prior with the same groups"
+                )
+            out += extra
+        return out
 
     def log_likelihood_reference(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """Sum of the terms' per-hypothesis reference implementations."""
@@ -1152,4 +1186,7 @@ class CombinedLikelihood:
         for lik, w in self.terms:
             if w:
                 total += w * lik.log_likelihood_reference(states, observation)
+        total /= self.temperature
+        if self.prior is not None:
+            total += self.prior.log_density(np.asarray(states, dtype=float))
         return total

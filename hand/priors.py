@@ -7,7 +7,7 @@ import numpy as np
 from hand._gaussian import Gaussian, as_covariance, check_covariance
 from hand.state_space import StateSpace
 
-__all__ = ["GaussianAXPrior", "ScaleMixturePrior"]
+__all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
 
 class GaussianAXPrior:
@@ -300,3 +300,87 @@ class ScaleMixturePrior:
         for a in range(0, m, rows):
             out[a : a + rows] = self._log(new[a : a + rows, None, :], old[None, :, :])
         return out
+
+
+class GaussianScaleMixturePrior:
+    """Random walk whose step is a two-scale Gaussian mixture with a full covariance.
+
+    ``x_t = x_{t-1} + s e`` with ``e ~ N(0, Sigma)`` and ``s = 1`` with probability ``1 - rho``,
+    ``s = kappa`` otherwise (one scale per particle and frame: the whole hand bursts
+    together). With ``Sigma`` shaped by the natural-motion model (wide along the learned
+    synergies, narrow off them) the learned space guides the search without confining it:
+    a hand off the subspace is reached, only more slowly. Unlike
+    :class:`ScaleMixturePrior` the density does not factorise over groups of dimensions, so
+    it does not suit the partitioned update. Implements :class:`smc.TransitionPrior`.
+
+    Parameters
+    ----------
+    state_space
+        The tracker state layout.
+    cov
+        ``(D, D)`` covariance of the core step.
+    tail_prob, tail_scale
+        ``rho`` in ``[0, 1)`` and ``kappa >= 1``.
+
+    Examples
+    --------
+    >>> space = StateSpace.joint_space(("a", "b"), pose="none")
+    >>> prior = GaussianScaleMixturePrior(space, np.diag([4.0, 1.0]), 0.1, 4.0)
+    >>> prior.sample(np.zeros((3, 2)), np.random.default_rng(0)).shape
+    (3, 2)
+    """
+
+    def __init__(
+        self, state_space: StateSpace, cov: np.ndarray, tail_prob: float = 0.1,
+        tail_scale: float = 4.0,
+    ) -> None:  # fmt: skip
+        if not isinstance(state_space, StateSpace):
+            raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
+        self.state_space = state_space
+        self.cov = check_covariance(cov, state_space.dim, "cov")
+        if not 0.0 <= float(tail_prob) < 1.0:
+            raise ValueError(f"tail_prob must be in [0, 1), got {tail_prob}")
+        if not float(tail_scale) >= 1.0:
+            raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
+        self.tail_prob = float(tail_prob)
+        self.tail_scale = float(tail_scale)
+        self._core = Gaussian(self.cov)
+        self._wide = Gaussian(self.cov * self.tail_scale**2)
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
+    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim:
+            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
+        return x
+
+    def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Draw one child per parent: ``(N, D) -> (N, D)``."""
+        x = self._check(states, "states")
+        scale = np.where(rng.random(x.shape[0]) < self.tail_prob, self.tail_scale, 1.0)
+        return x + (rng.standard_normal(x.shape) @ self._core.chol.T) * scale[:, None]
+
+    def _mix(self, core: np.ndarray, wide: np.ndarray) -> np.ndarray:
+        if self.tail_prob == 0.0:
+            return core
+        return np.logaddexp(np.log1p(-self.tail_prob) + core, np.log(self.tail_prob) + wide)
+
+    def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Paired ``log p(new[i] | old[i])`` as ``(N,)``."""
+        new = self._check(new, "new")
+        old = self._check(old, "old")
+        if new.shape[0] != old.shape[0]:
+            raise ValueError(f"new and old must have the same rows, got {new.shape} {old.shape}")
+        return self._mix(self._core.log_pdf_paired(new, old), self._wide.log_pdf_paired(new, old))
+
+    def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
+        """Pairwise ``log p(new[m] | old[n])`` as ``(M, N)``."""
+        new = self._check(new, "new")
+        old = self._check(old, "old")
+        return self._mix(
+            self._core.log_pdf_pairwise(new, old), self._wide.log_pdf_pairwise(new, old)
+        )

@@ -1,0 +1,257 @@
+"""Tracking that holds: the robust trackers of ``robust_tracking.yaml`` on real test motion.
+
+Runs ``experiments/configs/robust_tracking.yaml`` (the paper's five methods as faithful
+baselines, the tempered, partitioned and annealed variants, the manifold variants and the
+method named ``recommended``) on eight test-subject recordings (both test subjects, all
+five objects), at their full length up to 300 frames, three seeds each, as one resumable
+sweep (the ``handsmc sweep`` machinery). Prints and, unless ``--no-docs``, writes into the
+generated section of ``docs/results.md``:
+
+* the table (mean over recordings and seeds; likelihood evaluations per frame, MCMC moves
+  and partial likelihoods counted, are the budget the methods are compared at);
+* per recording, each method's tracked fraction (mean over seeds) and its lost runs;
+* ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame.
+
+Usage::
+
+    python benchmarks/robust_tracking.py --workers 2                  # the full comparison
+    python benchmarks/robust_tracking.py --methods recommended,condensation_kd --workers 2
+    python benchmarks/robust_tracking.py --quick --json out.json      # smoke run (seconds)
+
+Data: ``--shared``, else ``$HANDSMC_SHARED_DATA``, else ``../shared/data/real_glove`` beside
+the repository; without it the four shipped test-subject excerpts are used (the report
+says so). ``--json`` keys: ``recordings``, ``seeds``, ``frames``, ``table`` (per method:
+the aggregate summary incl. ``evals_per_frame``, ``tracked_fraction``,
+``min_tracked_fraction``, ``mean_tip_error_px``, ``tip_error_hl``), ``per_recording``,
+``failed_runs``, ``wall_s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from experiments.io import atomic_write_text, write_json  # noqa: E402
+from experiments.loading import load_config  # noqa: E402
+from experiments.report import format_table, method_summaries  # noqa: E402
+from experiments.sweep import run_sweep  # noqa: E402
+
+#: Eight test-subject recordings: both subjects, every object, none of them shipped as a
+#: fixture (the fixtures were used while designing the trackers).
+RECORDINGS = (
+    "s6_harness_tied_t2", "s6_harness_untied_t2", "s6_scissors_t2", "s6_zip_tie_t1",
+    "s7_harness_untied_t1", "s7_scissors_t1", "s7_screwdriver_t3", "s7_zip_tie_t2",
+)  # fmt: skip
+BEGIN = "<!-- BEGIN GENERATED: benchmarks/robust_tracking.py -->"
+END = "<!-- END GENERATED: benchmarks/robust_tracking.py -->"
+
+
+def shared_data(arg: str | None) -> Path:
+    """The real_glove folder: the argument, ``$HANDSMC_SHARED_DATA`` or ``../shared`` beside."""
+    if arg:
+        return Path(arg)
+    env = os.environ.get("HANDSMC_SHARED_DATA")
+    return Path(env) if env else ROOT.parent / "shared" / "data" / "real_glove"
+
+
+def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
+    """Trajectory CSVs to track and a note on where they came from."""
+    from hand.fixtures import list_fixture_trajectories
+
+    shipped = [f"package://hand/data/trajectories/{n}.csv" for n in list_fixture_trajectories()]
+    if args.quick:
+        return shipped[:1], "one shipped test-subject excerpt (quick run)"
+    try:
+        from hand.glove import export_test_trajectories
+
+        out = work / "trajectories"
+        if not sorted(out.glob("s*.csv")):
+            export_test_trajectories(out, shared_data(args.shared))
+        paths = [str(out / f"{n}.csv") for n in RECORDINGS]
+        return paths, f"{len(paths)} test-subject recordings: " + ", ".join(RECORDINGS)
+    except FileNotFoundError:
+        return shipped, "the four shipped test-subject excerpts (no shared data found)"
+
+
+def per_recording(payloads: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{method: {recording: {tracked (mean over seeds), lost (runs), runs}}}``."""
+    out: dict[str, dict[str, list[dict[str, Any]]]] = {}
+    for p in payloads:
+        if p.get("status") == "ok":
+            out.setdefault(p["method"], {}).setdefault(p["sequence"]["name"], []).append(p)
+    return {
+        m: {
+            r: {
+                "tracked": float(np.mean([p["summary"]["tracked_fraction"] for p in ps])),
+                "lost": sum(p["summary"]["lost_at_frame"] is not None for p in ps),
+                "runs": len(ps),
+            }
+            for r, ps in sorted(recs.items())
+        }
+        for m, recs in out.items()
+    }
+
+
+def evals_plot(table: dict[str, dict[str, Any]], path: Path) -> None:
+    """Tracked fraction against likelihood evaluations per frame, one point per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for m, a in table.items():
+        x, y = a.get("evals_per_frame"), a.get("tracked_fraction")
+        if x and y is not None:
+            ax.errorbar(x, y, yerr=a.get("tracked_fraction_std") or 0, marker="o", capsize=3,
+                        color="C3" if m == "recommended" else None)  # fmt: skip
+            ax.annotate(m, (x, y), fontsize=7, xytext=(4, 3), textcoords="offset points")
+    ax.axvline(3000, color="grey", ls=":", lw=1)
+    ax.set_xscale("log")
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_xlabel("likelihood evaluations per frame")
+    ax.set_ylabel("tracked fraction (mean over recordings and seeds)")
+    ax.set_title("Tracked fraction against the likelihood budget")
+    ax.grid(alpha=0.3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def write_docs(docs: Path, section: str) -> Path:
+    """Replace this benchmark's generated section of docs/results.md (append if missing)."""
+    path = docs / "results.md"
+    block = f"{BEGIN}\n{section}\n{END}"
+    text = path.read_text() if path.exists() else "# Results\n"
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        new = head + block + rest.split(END, 1)[1]
+    else:
+        new = text.rstrip() + "\n\n" + block + "\n"
+    atomic_write_text(path, new)
+    return path
+
+
+def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str]) -> str:
+    """Markdown: rows = methods, columns = recordings, cells = tracked (lost runs)."""
+    lines = ["| method | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for m, recs in per.items():
+        cells = []
+        for r in names:
+            c = recs.get(r)
+            cells.append("-" if c is None else f"{100 * c['tracked']:.0f} %"
+                         + (f" ({c['lost']}/{c['runs']} lost)" if c["lost"] else ""))  # fmt: skip
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the comparison; see the module docstring."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", type=Path, help="write the figures here")
+    ap.add_argument("--quick", action="store_true", help="a smoke run: 1 sequence, few frames")
+    ap.add_argument("--shared", help="the real_glove data folder")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "out" / "robust_tracking",
+                    help="sweep folder (resumable)")  # fmt: skip
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--executor", choices=("local", "dask"), default="local")
+    ap.add_argument("--address", default=None, help="Dask scheduler tcp://host:port")
+    ap.add_argument("--methods", default=None, help="comma-separated subset of the methods")
+    ap.add_argument("--frames", type=int, default=None, help="truncate every sequence")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds per recording (>= 3 for docs)")
+    ap.add_argument("--docs", type=Path, default=ROOT / "docs")
+    ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
+    ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
+                    help="config override passed to every run (repeatable)")
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    out = args.out
+    if args.quick and out == ap.get_default("out"):
+        out = out.with_name("robust_tracking_quick")
+    paths, note = recordings(args, out)
+    seeds = list(range(1 if args.quick else args.seeds))
+    frames = 5 if args.quick and args.frames is None else args.frames
+    overrides = [f"seeds={seeds}", "output.plots=false", "output.animation=false"]
+    if frames:
+        overrides.append(f"sequence.n_frames={frames}")
+    overrides += args.sets
+    if args.quick:
+        overrides += ["methods.*.n_particles=12", "sequence.render.supersample=1"]
+    cfg = load_config("robust_tracking", overrides)
+    if args.methods:
+        from experiments.loading import select_methods
+
+        cfg = select_methods(cfg, [m.strip() for m in args.methods.split(",")])
+    res = run_sweep(cfg, out, [{"sequence.path": paths}], executor=args.executor,
+                    workers=args.workers, address=args.address,
+                    progress=not args.quick)  # fmt: skip
+    payloads = res.payloads
+    ok = [p for p in payloads if p.get("status") == "ok"]
+    failed = [p for p in payloads if p.get("status") != "ok"]
+    summaries = method_summaries(ok)
+    summaries = {m.name: summaries[m.name] for m in cfg.methods if m.name in summaries}
+    per = per_recording(ok)
+    names = sorted({p["sequence"]["name"] for p in ok})
+    table: dict[str, dict[str, Any]] = {}
+    for m, s in summaries.items():
+        a = dict(s.get("aggregate") or {})
+        recs = per.get(m, {})
+        a["min_tracked_fraction"] = min((c["tracked"] for c in recs.values()), default=None)
+        hl = np.mean([p["sequence"]["hand_length_px"] for p in ok if p["method"] == m])
+        tip = a.get("mean_tip_error_px")
+        a["tip_error_hl"] = None if tip is None else float(tip / hl)
+        table[m] = a
+    text = format_table(summaries)
+    print(f"recordings: {note}; seeds {seeds}; frames {frames or 'all (<= 300)'}")
+    print(text, end="")
+    print(recording_table(per, names), end="")
+    for m, a in table.items():
+        print(f"{m}: min tracked over recordings {a['min_tracked_fraction']}, "
+              f"tip error {a['tip_error_hl']} of the hand length")  # fmt: skip
+    if failed:
+        print(f"{len(failed)} runs failed, e.g. {failed[0].get('error')}")
+    wall = time.perf_counter() - t0
+    print(f"{len(res.ran)} runs executed now ({len(payloads)} in all), {wall:.0f} s; "
+          f"sweep in {out}")  # fmt: skip
+    figures = {"recordings": names, "source": note, "seeds": seeds, "frames": frames,
+               "table": table, "per_recording": per, "failed_runs": len(failed),
+               "wall_s": wall}  # fmt: skip
+    if args.json:
+        write_json(args.json, figures)
+    if not args.no_docs and not args.quick:
+        img = args.docs / "images" / "tracked_vs_evals.png"
+        evals_plot(table, img)
+        section = "\n".join([
+            "## Robust tracking (generated)", "",
+            f"Recordings: {note}; {len(seeds)} seeds each; {frames or 'full length (<= 300)'} "
+            "frames; settings: `experiments/configs/robust_tracking.yaml`; command: "
+            "`python benchmarks/robust_tracking.py --workers 2`. Means ± std over recordings "
+            "and seeds; *evals/frame* counts every likelihood evaluation (MCMC moves and "
+            "partial likelihoods included); lost = 10 frames in a row with the mean fingertip "
+            "error above 10 % of the hand length; *tracked* = frames before the loss.", "",
+            text,
+            "Per recording: tracked fraction, mean over seeds (lost runs).", "",
+            recording_table(per, names),
+            "Worst recording and tip error relative to the hand length: " + "; ".join(
+                f"{m} {100 * (a['min_tracked_fraction'] or 0):.0f} %, "
+                f"{100 * (a['tip_error_hl'] or float('nan')):.1f} %"
+                for m, a in table.items()) + ".", "",
+            "![tracked fraction against evaluations per frame](images/tracked_vs_evals.png)",
+        ])  # fmt: skip
+        print(f"wrote {write_docs(args.docs, section)} and {img}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

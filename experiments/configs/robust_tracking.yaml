@@ -1,0 +1,141 @@
+# Tracking that holds on real motion (issue 10): the paper's five methods as faithful
+# baselines, and trackers built on three changes, each measured in docs/results.md:
+#   * the natural-motion model as a *soft* prior over the joint angles (natural_prior: the
+#     probabilistic-PCA Gaussian of the shipped model, hand/natural_prior.py): it guides the
+#     search without confining it to the learned subspace, and resolves the cardboard
+#     model's ambiguities (a finger folded back past 90 degrees projects much like a slightly
+#     bent one) in favour of natural hands;
+#   * heavy-tailed dynamics (prior: heavy_tailed, hand.priors.ScaleMixturePrior): each joint
+#     moves ~3 degrees a frame, and one in ten jumps ~12 (real motion is fast in bursts:
+#     95th percentile 3.4 degrees, maximum 26);
+#   * how particles meet the observation (update: smc.TemperedUpdate, PartitionedUpdate,
+#     AnnealedUpdate).
+# The comparison: python benchmarks/robust_tracking.py --workers 2 (8 test recordings,
+# 3 seeds, full length up to 300 frames); the budget is likelihood evaluations per frame.
+name: robust_tracking
+description: >
+  The paper's five methods against tempered, partitioned and annealed trackers with the
+  natural-motion model as a soft prior and heavy-tailed dynamics, on real test-subject
+  motion rendered with small global translations; `recommended` is the best tracker at no
+  more than 3000 likelihood evaluations per frame.
+object: {kind: hand, hand_length: 160}
+motion_model: {source: shipped}
+sequence:
+  source: trajectory
+  path: package://hand/data/trajectories/s6_harness_tied_t1.csv
+  n_frames: 300
+  render:
+    width: 320
+    height: 240
+    drift_px: 1.0
+    max_offset_px: 15.0
+    clutter: 40
+    noise: 3.0
+    supersample: 1
+    seed: 0
+seeds: [0, 1, 2]
+metrics: {lost_fraction: 0.1, lost_run: 10}
+methods:
+  # ---- the paper's comparison, unchanged (experiments/configs/paper_comparison.yaml)
+  # The paper's first baseline: 5000 hypotheses around the previous estimate, 5 deg per
+  # joint, each weighted by its likelihood alone (prior = the search Gaussian, proposal =
+  # prior, so p/q = 1).
+  - name: random_search_20d
+    state_space: joint
+    prior: {name: random_search, params: {joint_sigma: 5.0, sigma_translation_px: 3.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 5000
+    ess_threshold: 1.0
+  - name: random_search_kd
+    state_space: config
+    prior: {name: random_search, params: {joint_sigma: 5.0, sigma_translation_px: 3.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 5000
+    ess_threshold: 1.0
+  # CONDENSATION: the bootstrap filter with the random-walk dynamics, resampling every frame.
+  - name: condensation_20d
+    state_space: joint
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 5000
+    ess_threshold: 1.0
+  - name: condensation_kd
+    state_space: config
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal: bootstrap
+    likelihood: edge_silhouette
+    weighting: standard
+    n_particles: 3000
+    ess_threshold: 1.0
+  # The paper's sampler: hypotheses along the manifolds between basis configurations,
+  # weighted by the marginal (mixture) weights of eq. 9, done right.
+  - name: manifold_is
+    state_space: config
+    prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
+    proposal:
+      name: manifold
+      params: {sigma: 0.1, sigma_deg: 2.0, sigma_translation_px: 2.0, defensive_fraction: 0.05}
+    likelihood: edge_silhouette
+    weighting: marginal
+    n_particles: 100
+    ess_threshold: 0.5
+  # ---- the recommended tracker (see docs/results.md for how it was chosen)
+  - name: recommended
+    state_space: config
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    n_particles: 2000
+    ess_threshold: 1.0
+  # ---- the same soft prior and dynamics with the other updates
+  - name: condensation_20d_natural
+    state_space: joint
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    n_particles: 2000
+    ess_threshold: 1.0
+  - name: tempered_20d
+    state_space: joint
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 6}}
+    n_particles: 150
+    ess_threshold: 1.0
+  - name: partitioned_20d
+    state_space: joint
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    update: {name: partitioned, params: {partitions: branches}}
+    n_particles: 300
+    ess_threshold: 1.0
+  - name: annealed_20d
+    state_space: joint
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    update: {name: annealed, params: {layers: 10, survival: 0.5, partitions: branches}}
+    n_particles: 250
+    ess_threshold: 1.0
+  - name: tempered_kd
+    state_space: config
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # ---- the paper's manifold proposal with the soft prior, tempered
+  - name: manifold_tempered
+    state_space: config
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    proposal:
+      name: manifold
+      params: {sigma: 0.1, sigma_deg: 2.0, sigma_translation_px: 2.0, defensive_fraction: 0.2}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 3}}
+    n_particles: 150
+    ess_threshold: 1.0
+output: {plots: true, animation: true}
