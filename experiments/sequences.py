@@ -43,8 +43,13 @@ __all__ = [
     "drift_path",
     "read_frames",
     "load_sequence",
+    "frames_without_hand",
     "IMAGE_SUFFIXES",
+    "NO_HAND_FRACTION",
 ]
+
+#: A frame whose silhouette covers less than this fraction of its pixels shows no hand.
+NO_HAND_FRACTION: float = 1e-3
 
 #: File suffixes read as frames from a ``frames`` folder.
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif")
@@ -449,6 +454,48 @@ def check_sequence(config: ExperimentConfig) -> str:
     return "; ".join([what, *notes])
 
 
+def frames_without_hand(observations: list[Any], segmentation: str | None = None) -> list[int]:
+    """Frames in which the segmentation found no hand (an all but empty silhouette).
+
+    A silhouette with fewer foreground pixels than :data:`NO_HAND_FRACTION` of the frame
+    means the hand is out of view, occluded, or not separated from the background; the
+    tracker then follows the dynamics and the edges alone. With ``segmentation="none"``
+    (edge-only tracking) every silhouette is empty by design and nothing is reported.
+
+    Parameters
+    ----------
+    observations
+        The frames' :class:`hand.observation.Observation` objects.
+    segmentation
+        The pipeline's segmentation method.
+
+    Returns
+    -------
+    list of int
+        0-based frame indices.
+    """
+    if segmentation == "none":
+        return []
+    out = []
+    for t, obs in enumerate(observations):
+        sil = np.asarray(obs.silhouette)
+        if sil.size and np.count_nonzero(sil) < NO_HAND_FRACTION * sil.size:
+            out.append(t)
+    return out
+
+
+def _no_hand_note(observations: list[Any], segmentation: str | None) -> list[str]:
+    missing = frames_without_hand(observations, segmentation)
+    if not missing:
+        return []
+    shown = ", ".join(str(t) for t in missing[:12]) + (", ..." if len(missing) > 12 else "")
+    return [
+        f"no hand found in {len(missing)} of {len(observations)} frames (the silhouette "
+        f"covers under {100 * NO_HAND_FRACTION:g} % of the frame): frames {shown}; there "
+        "the estimate follows the dynamics and the edges alone"
+    ]
+
+
 def load_sequence(config: ExperimentConfig) -> Sequence:
     """Build the sequence of ``config``: frames, observations and ground truth.
 
@@ -470,6 +517,7 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
         init_angles = _initial_angles(seq, names)
         init_pose = np.asarray(seq.initial_pose.translation, dtype=float)
         observations = [pipeline.process(im) for im in images]
+        notes = [*notes, *_no_hand_note(observations, pipeline.segmentation)]
         name = Path(str(seq.path)).stem
         # real frames: the true translation is unknown, so only the joint error is measured
         return Sequence(
@@ -482,6 +530,7 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
     poses = drift_path(angles.shape[0], start, r.drift_px, r.max_offset_px, r.seed)
     images = render_sequence(config.object, spec, angles, poses, r)
     observations = [pipeline.process(im) for im in images]
+    notes = [*notes, *_no_hand_note(observations, pipeline.segmentation)]
     return Sequence(
         name, images, observations, angles, poses, angles[0].copy(), poses[0].copy(),
         (r.height, r.width), n_clipped, notes,

@@ -15,8 +15,10 @@ QUICK = ["--set", "sequence.n_frames=3", "--set", "methods.*.n_particles=8", "--
 @pytest.mark.parametrize("where", ["root", "elsewhere"])
 def test_other_object_config_runs_from_any_folder(where, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(ROOT if where == "root" else tmp_path)
-    config = "docs/examples/other_object.yaml" if where == "root" else str(
-        ROOT / "docs/examples/other_object.yaml"
+    config = (
+        "docs/examples/other_object.yaml"
+        if where == "root"
+        else str(ROOT / "docs/examples/other_object.yaml")
     )
     assert main(["validate", config]) == 0
     assert "# sequence: trajectory figure_motion: 90 frames" in capsys.readouterr().out

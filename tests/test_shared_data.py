@@ -36,9 +36,10 @@ def test_no_test_or_benchmark_hard_codes_a_machine_path():
     offenders = []
     for folder in ("tests", "benchmarks"):
         for path in (ROOT / folder).rglob("*.py"):
-            if "/work/shared" in path.read_text(encoding="utf-8") and path.name != Path(
-                __file__
-            ).name:
+            if (
+                "/work/shared" in path.read_text(encoding="utf-8")
+                and path.name != Path(__file__).name
+            ):
                 offenders.append(str(path.relative_to(ROOT)))
     assert not offenders, offenders
 
