@@ -330,7 +330,7 @@ def _line_sum(flat, base, tap_off, tap_wt, n_taps, o):
 @_jit
 def edge_kernel(
     quads, hidden, links, lat_a, lat_b, fractions, step, n_orient, min_length, gain,
-    log_table, filled, edges_padded, pad, tap_off, tap_wt, tap_n,
+    log_table, stamp, generation, edges_padded, pad, tap_off, tap_wt, tap_n,
 ):  # fmt: skip
     """Per-link sums of ``log(1 + gain * response)`` and counts of the counted points.
 
@@ -338,8 +338,9 @@ def edge_kernel(
     :func:`edge_points_kernel`. The response of a pixel is summed along its search line in
     ``edges_padded`` (the edge map, uint8, zero-padded by ``pad``; taps ``tap_off
     (n_orient, T)`` flat offsets and ``tap_wt`` weights, ``tap_n[o]`` of them) in tap order,
-    and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)`` where
-    ``filled`` (uint8, same shape) is set: hypotheses of one frame share most pixels.
+    and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)``, entry
+    ``i`` valid where ``stamp[i] == generation`` (``stamp`` uint16, same shape): hypotheses
+    of one frame share most pixels.
     Returns ``sums (N, L_sel)``, ``counts (N, L_sel)`` int64.
     """
     n, k_n = quads.shape[0], fractions.shape[0]
@@ -348,7 +349,7 @@ def edge_kernel(
     wp = edges_padded.shape[1]
     flat = edges_padded.ravel()
     lt = log_table.ravel()
-    done = filled.ravel()
+    done = stamp.ravel()
     sums = np.zeros((n, n_sel))
     counts = np.zeros((n, n_sel), dtype=np.int64)
     for p in range(n):
@@ -370,7 +371,7 @@ def edge_kernel(
                     if not inside:
                         continue
                     idx = (o * h + py) * w + px
-                    if done[idx]:
+                    if done[idx] == generation:
                         v = lt[idx]
                     else:
                         r = _line_sum(
@@ -378,7 +379,7 @@ def edge_kernel(
                         )
                         v = math.log1p(gain * r)
                         lt[idx] = v
-                        done[idx] = 1
+                        done[idx] = generation
                     acc += v
                     cnt += 1
             sums[p, li] = acc

@@ -327,16 +327,30 @@ class ProjectedStates:
         line_row = np.concatenate([np.arange(s[1].shape[0]) for s in sets])
         aw = np.concatenate([s[1] for s in sets])
         bw = np.concatenate([s[2] for s in sets])
-        convex = bool(
-            np.all(aw >= 0) and np.all(bw >= 0) and np.all(aw.sum(1) > 0) and np.all(bw.sum(1) > 0)
-        )
         flat = _kernels.covered_kernel(
             quads, depth, aw, bw, line_set.astype(np.int64), line_row.astype(np.int64), offset,
             np.array([s[0][2] for s in sets], dtype=np.int64),
-            np.array([s[0][3] for s in sets], dtype=np.int64), convex, *_sparse_ends(aw, bw),
+            np.array([s[0][3] for s in sets], dtype=np.int64), *_line_form(aw, bw),
         )  # fmt: skip
         ends = zip(offset[:-1], offset[1:], sets, strict=True)
         return [flat[a:b].reshape(s[0]) for a, b, s in ends]
+
+
+_LINE_FORMS: dict[bytes, tuple] = {}
+
+
+def _line_form(aw: np.ndarray, bw: np.ndarray) -> tuple:
+    """``(convex, sparse, corners, weights)`` of the coverage kernel for line-end weights
+    (memoised: the terms' lines are fixed)."""
+    key = aw.tobytes() + b"|" + bw.tobytes()
+    if key not in _LINE_FORMS:
+        convex = bool(
+            np.all(aw >= 0) and np.all(bw >= 0) and np.all(aw.sum(1) > 0) and np.all(bw.sum(1) > 0)
+        )
+        if len(_LINE_FORMS) > 256:
+            _LINE_FORMS.clear()
+        _LINE_FORMS[key] = (convex, *_sparse_ends(aw, bw))
+    return _LINE_FORMS[key]
 
 
 def _sparse_ends(aw: np.ndarray, bw: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
@@ -418,18 +432,19 @@ def _image_field(observation: Any, name: str) -> np.ndarray:
     return a
 
 
-def _blur(img: np.ndarray, sigma: float) -> np.ndarray:
-    """``gaussian_filter(img, sigma, mode="constant")`` bit for bit, filtering only the
-    bounding box of the nonzero pixels grown by the kernel's radius: outside it the result
-    is exactly 0, and inside it every tap reads the same values (zeros beyond the box)."""
-    rows, cols = np.flatnonzero(img.any(axis=1)), np.flatnonzero(img.any(axis=0))
+def _blur(mask: np.ndarray, sigma: float) -> np.ndarray:
+    """``gaussian_filter(mask.astype(float), sigma, mode="constant")`` bit for bit, filtering
+    only the bounding box of the mask grown by the kernel's radius: outside it the result is
+    exactly 0, and inside it every tap reads the same values (zeros beyond the box)."""
+    out = np.zeros(mask.shape)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
     if rows.size == 0:
-        return np.zeros_like(img)
+        return out
     r = int(4.0 * sigma + 0.5)  # scipy's radius for its default truncate=4.0
-    y0, y1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, img.shape[0])
-    x0, x1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, img.shape[1])
-    out = np.zeros(img.shape)
-    out[y0:y1, x0:x1] = gaussian_filter(img[y0:y1, x0:x1], sigma, mode="constant")
+    y0, y1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, mask.shape[0])
+    x0, x1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, mask.shape[1])
+    crop = mask[y0:y1, x0:x1].astype(float)
+    out[y0:y1, x0:x1] = gaussian_filter(crop, sigma, mode="constant")
     return out
 
 
@@ -620,11 +635,11 @@ class EdgeLikelihood(_ProjectedLikelihood):
         cache = _obs_cache(observation)
         key = ("EdgeLikelihood.padded", self.window)
         if key not in cache:
-            edges = _image_field(observation, "edges").astype(bool)
+            edges = np.asarray(_image_field(observation, "edges"), dtype=bool)
             pad = int(math.ceil(self.window * math.sqrt(2.0))) + 1
             e = np.zeros((edges.shape[0] + 2 * pad, edges.shape[1] + 2 * pad), dtype=np.uint8)
             e[pad:-pad, pad:-pad] = edges
-            cache[key] = (e, pad, int(edges.sum()))
+            cache[key] = (e, pad, int(np.count_nonzero(edges)))
         return cache[key]
 
     def _tap_offsets(self, width: int) -> np.ndarray:
@@ -634,28 +649,36 @@ class EdgeLikelihood(_ProjectedLikelihood):
             self._tap_offset[width] = np.ascontiguousarray(dy * width + dx)
         return self._tap_offset[width]
 
-    def _log_table(self, observation: Any, gain: float) -> tuple[np.ndarray, np.ndarray]:
+    def _log_table(self, observation: Any, gain: float) -> tuple[np.ndarray, np.ndarray, int]:
         """``log(1 + gain * response)`` of every pixel and orientation of ``observation``,
-        filled in lazily by :func:`hand._kernels.edge_kernel` (``filled`` marks the computed
-        entries).
+        filled in lazily by :func:`hand._kernels.edge_kernel`: entry ``i`` is computed when
+        ``stamp[i] == generation``.
 
         The arrays are scratch space of this likelihood (one pair per thread), re-used from
         frame to frame: a new frame (told by a token kept in ``observation.cache``) or gain
-        only clears ``filled``. So a cached observation keeps no table, and a frame's first
-        hypotheses do not pay for fresh memory pages.
+        takes the next generation, which invalidates every entry at no cost (the stamps are
+        cleared once every 65535 generations). So a cached observation keeps no table, and a
+        frame's first hypotheses do not pay for fresh memory pages.
         """
         token = _obs_cache(observation).setdefault("EdgeLikelihood.frame", object())
         h, w = _image_field(observation, "edges").shape
         shape = (self.n_orient, h, w)
-        local = self._scratch
-        state = getattr(local, "state", None)
+        state = getattr(self._scratch, "state", None)
         if state is None or state[2].shape != shape:
-            state = local.state = [None, None, np.empty(shape), np.zeros(shape, np.uint8)]
+            state = self._scratch.state = [
+                None,
+                None,
+                np.empty(shape),
+                np.zeros(shape, np.uint16),
+                0,
+            ]
         if state[0] is not token or state[1] != gain:
-            if state[0] is not None:
-                state[3].fill(0)
             state[0], state[1] = token, gain
-        return state[2], state[3]
+            state[4] += 1
+            if state[4] > np.iinfo(np.uint16).max:
+                state[3].fill(0)
+                state[4] = 1
+        return state[2], state[3], state[4]
 
     def response_at(
         self,
@@ -918,11 +941,12 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         cache = _obs_cache(observation)
         key = ("SilhouetteLikelihood.silhouette", self.blur if self.mode != "area" else None)
         if key not in cache:
-            sil = _image_field(observation, "silhouette").astype(bool)
-            img = sil.astype(float)
+            sil = np.asarray(_image_field(observation, "silhouette"), dtype=bool)
             if self.mode != "area" and self.blur > 0:
-                img = _blur(img, self.blur)
-            cache[key] = (np.ascontiguousarray(img), float(sil.sum()))
+                img = _blur(sil, self.blur)
+            else:
+                img = sil.astype(float)
+            cache[key] = (np.ascontiguousarray(img), float(np.count_nonzero(sil)))
         return cache[key]
 
     def link_areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
