@@ -137,7 +137,7 @@ def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]
     max_diff = float(np.max(np.abs(fast - ref)))
 
     out: dict = {"steps_per_s": {}, "speedup_vs_reference": {}, "likelihood_speedup": {},
-                 "marginal_steps_per_s": {}}  # fmt: skip
+                 "marginal_steps_per_s": {}, "hypotheses_per_s": {}}  # fmt: skip
     rows = []
     for n in sizes:
         step = _time_steps(parts, n, steps, "standard", seed=n)
@@ -147,6 +147,7 @@ def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]
         out["steps_per_s"][n] = 1.0 / step
         out["speedup_vs_reference"][n] = ref_step / step
         out["likelihood_speedup"][n] = ref_per_hyp * n / t_lik
+        out["hypotheses_per_s"][n] = n / t_lik
         marg = None
         if n in marginal_sizes:
             marg = _time_steps(parts, n, max(1, steps // 3), "marginal", seed=n)
@@ -157,13 +158,13 @@ def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]
 
     print(f"tracker step, 320x240 frame, {parts['space'].dim}-D states "
           f"(config k={parts['space'].articulation_dim}), one thread")  # fmt: skip
-    head = (f"{'N':>6} {'step ms':>9} {'steps/s':>9} {'lik ms':>9} {'lik %':>6} "
+    head = (f"{'N':>6} {'step ms':>9} {'steps/s':>9} {'lik ms':>9} {'hyp/s':>9} {'lik %':>6} "
             f"{'ref step s':>11} {'speedup':>8} {'lik spdup':>10} {'marginal/s':>11}")  # fmt: skip
     print(head)
     print("-" * len(head))
     for n, step, t_lik, ref_step, marg in rows:
         m = f"{1.0 / marg:11.2f}" if marg else f"{'-':>11}"
-        print(f"{n:6d} {step * 1e3:9.1f} {1 / step:9.2f} {t_lik * 1e3:9.1f} "
+        print(f"{n:6d} {step * 1e3:9.1f} {1 / step:9.2f} {t_lik * 1e3:9.1f} {n / t_lik:9.0f} "
               f"{100 * t_lik / step:6.0f} {ref_step:11.2f} {ref_step / step:8.1f} "
               f"{ref_per_hyp * n / t_lik:10.1f} {m}")  # fmt: skip
     print(f"reference: {ref_per_hyp * 1e3:.2f} ms per hypothesis (timed on {ref_subset}); "

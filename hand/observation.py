@@ -57,8 +57,10 @@ class Observation:
     cache : dict
         Scratch space where likelihoods may memoise per-frame precomputations (distance
         transforms, filtered edge maps, ...); empty when the observation is made.
-    grey : ndarray (H, W) float or None
-        The grey-level frame in [0, 1] the edges were found in.
+    grey : ndarray (H, W) float32 or None
+        The grey-level frame in [0, 1] the edges were found in, in single precision (kept
+        for display; no likelihood reads it, and a 300-frame sequence would otherwise hold
+        176 MB of it at 320x240).
     """
 
     edges: np.ndarray
@@ -287,5 +289,5 @@ class ObservationPipeline:
             edges=self.edges(img),
             silhouette=self.silhouette(img),
             image_shape=(int(img.shape[0]), int(img.shape[1])),
-            grey=grey,
+            grey=grey.astype(np.float32),
         )

@@ -22,3 +22,5 @@ def test_tracker_step_benchmark_quick(tmp_path):
     assert all(v > 0 for v in figs["steps_per_s"].values())
     assert all(v > 1 for v in figs["speedup_vs_reference"].values())
     assert figs["max_abs_loglik_diff"] < 1e-9
+    assert set(figs["hypotheses_per_s"]) == {"100", "300"}
+    assert all(v > 0 for v in figs["hypotheses_per_s"].values())
