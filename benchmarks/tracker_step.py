@@ -14,6 +14,52 @@ scaled per hypothesis; and the largest difference of the two log likelihoods.
 Usage::
 
     OMP_NUM_THREADS=1 python benchmarks/tracker_step.py [--quick] [--json PATH]
+
+``--json`` writes ``steps_per_s``, ``speedup_vs_reference``, ``likelihood_speedup``,
+``marginal_steps_per_s``, ``hypotheses_per_s`` (each keyed by N), ``max_abs_loglik_diff``
+and ``reference_s_per_hypothesis``.
+
+Before / after the compiled kernels (issue 14)
+----------------------------------------------
+2 shared cores, one BLAS thread, numpy 2.4, numba 0.68. "Before" is the numpy
+implementation of commit 4737929 (``hand/likelihoods.py``, ``hand/kinematics.py``), timed
+in the same process as "after", alternating call by call (fastest of 7-15 calls, each on a
+fresh observation, so the per-frame work is included):
+
+======  ==================  ==================  ==========  ==================
+N       likelihood before   likelihood after    speed-up    steps/s bef. / aft.
+======  ==================  ==================  ==========  ==================
+100     6.66 ms (15,000/s)  2.02 ms (49,500/s)  3.3x        140 / 405
+1000    59.8 ms (16,700/s)  11.1 ms (90,100/s)  5.4x        15.8 / 89
+3000    179 ms (16,700/s)   28.1 ms (107,000/s) 6.4x        5.1 / 33
+5000    316 ms (15,800/s)   52.2 ms (95,800/s)  6.1x        2.8 / 21
+======  ==================  ==================  ==========  ==================
+
+This benchmark after (one run): 465 / 86 / 30 / 16 steps/s at N = 100 / 1000 / 3000 /
+5000, 48,000 / 69,000 / 107,000 / 106,000 hypotheses/s, 546x-1060x the per-hypothesis
+reference step, max |loglik - reference| = 7.4e-13. (At the start of the work the same
+command gave 77 / 7.6 / 3.5 / 1.2 steps/s.)
+
+Profile of one likelihood call at N = 3000 (cProfile, 5 calls, ms per call):
+
+==========================================  ======  ==========================  =====
+before (numpy)                              ms      after (hand._kernels)       ms
+==========================================  ======  ==========================  =====
+coverage (``covered`` + list comps,         79      ``covered_kernel``          15
+``_fraction_range``, clips, pairs)
+projection (``project``, batched matmul)    24      ``project_kernel`` + wrap   3.4
+edge term (response table build, gathers,   ~45     ``edge_kernel``             9.4
+``counted``, log1p)
+silhouette (quadrature, weighted points)    ~25     ``silhouette_kernel``       4.0
+total                                       171                                 34
+==========================================  ======  ==========================  =====
+
+What changed: one compiled loop per kernel over hypotheses (no N-sized temporaries); the
+coverage clips each overlapping pair's lines branch-free and skips edges that bound no
+segment; a point's ``log(1 + C r)`` is computed once per frame and pixel-orientation (on
+first use, ~25,000 distinct of ~670,000 counted points at N = 3000) into generation-stamped
+scratch re-used between frames, instead of building the full 9.8 MB response table for
+every frame; the silhouette blur runs on the silhouette's bounding box (bit-identical).
 """
 
 from __future__ import annotations
