@@ -114,38 +114,71 @@ def _cumsum_inplace(s: np.ndarray) -> None:
 
 
 @_jit
-def _multinomial(w: np.ndarray, s: np.ndarray, n: int, c: np.ndarray) -> np.ndarray:
+def _multinomial(w: np.ndarray, s: np.ndarray, n: int, cp: np.ndarray) -> np.ndarray:
     """``n`` sorted i.i.d. draws with probabilities ``w`` from ``n + 1`` standard
-    exponentials ``s`` (overwritten); ``c`` is ``N + 1`` entries of scratch space.
+    exponentials ``s`` (overwritten); ``cp`` is ``N + 2`` entries of scratch space.
 
     Their cumulative sums divided by the last are ``n`` sorted uniforms ``u_j`` (no sort
     needed); ancestor ``j`` is ``#{i : c_i <= u_j}`` (``searchsorted(side="right")``), found
-    by one branch-free merge. A ``u_j`` rounded to exactly 1.0 (probability ~1e-16) takes
-    the last particle of positive weight, the first whose ``c_i`` is 1.
+    by a branch-free merge run from both ends at once (two independent chains: the lower
+    half of the draws forwards, the upper half backwards). A ``u_j`` rounded to exactly 1.0
+    (probability ~1e-16) takes the last particle of positive weight, the first whose
+    ``c_i`` is 1.
     """
-    _cumsum_inplace(s)
-    inv = 1.0 / s[n]
-    for j in range(n):
-        s[j] *= inv
     big = w.shape[0]
+    # cp[1 + i] = c_i, with sentinels cp[0] = -inf and cp[N + 1] = +inf; both cumulative
+    # sums in one loop (two independent chains), then both scalings in one loop
+    both = min(n + 1, big)
+    ss = 0.0
     total = 0.0
-    for i in range(big):
+    for i in range(both):
+        ss += s[i]
+        s[i] = ss
         total += w[i]
-        c[i] = total
-    for i in range(big):
-        c[i] = c[i] / total
-    c[big] = np.inf  # sentinel: the merge never runs past it
+        cp[i + 1] = total
+    for i in range(both, n + 1):
+        ss += s[i]
+        s[i] = ss
+    for i in range(both, big):
+        total += w[i]
+        cp[i + 1] = total
+    inv = 1.0 / s[n]
+    both = min(n, big)
+    for i in range(both):
+        s[i] *= inv
+        cp[i + 1] = cp[i + 1] / total
+    for i in range(both, n):
+        s[i] *= inv
+    for i in range(both, big):
+        cp[i + 1] = cp[i + 1] / total
+    cp[0] = -np.inf
+    cp[big + 1] = np.inf
     out = np.empty(n, dtype=np.int64)
-    i = 0
-    j = 0
-    while j < n:
-        take = c[i] <= s[j]
-        out[j] = i
-        i += take
-        j += 1 - take
+    half = n // 2
+    fi, fj = 0, 0  # forwards: fi = #{c <= u} so far, draws 0 .. half - 1
+    bi, bj = big, n - 1  # backwards: draws n - 1 .. half
+    while fj < half and bj >= half:
+        ft = cp[fi + 1] <= s[fj]
+        out[fj] = fi
+        fi += ft
+        fj += 1 - ft
+        bt = cp[bi] > s[bj]
+        out[bj] = bi
+        bi -= bt
+        bj -= 1 - bt
+    while fj < half:
+        ft = cp[fi + 1] <= s[fj]
+        out[fj] = fi
+        fi += ft
+        fj += 1 - ft
+    while bj >= half:
+        bt = cp[bi] > s[bj]
+        out[bj] = bi
+        bi -= bt
+        bj -= 1 - bt
     if out[n - 1] >= big:  # u == 1.0
         last = 0
-        while c[last] < 1.0:
+        while cp[last + 1] < 1.0:
             last += 1
         for j in range(n):
             if out[j] >= big:
@@ -293,7 +326,7 @@ def multinomial_resample(
     w = _weights_array(weights)
     m = _n_draws(n, w.shape[0])
     s = rng.standard_exponential(out=_scratch(0, m + 1))
-    return _multinomial(w, s, m, _scratch(1, w.shape[0] + 1))
+    return _multinomial(w, s, m, _scratch(1, w.shape[0] + 2))
 
 
 def stratified_resample(

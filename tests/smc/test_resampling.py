@@ -157,7 +157,7 @@ def test_draws_rounded_to_one_go_to_the_last_particle_of_positive_weight():
 
     w = np.array([0.2, 0.5, 0.3, 0.0, 0.0])
     s = np.array([0.4, 0.3, 0.2, 0.1, 0.0])  # the last spacing 0: u_3 == 1.0 exactly
-    a = rs._multinomial(w, s.copy(), 4, np.empty(w.size + 1))
+    a = rs._multinomial(w, s.copy(), 4, np.empty(w.size + 2))
     c = np.cumsum(w) / w.sum()
     u = np.cumsum(s)[:4] / np.cumsum(s)[4]
     want = np.searchsorted(c, u, side="right")
