@@ -88,6 +88,7 @@ nav:
   - Concepts: concepts.md
   - The hand model: hand_model.md
   - The configuration space: configuration_space.md
+  - Tracking that holds: robust_tracking.md
   - Tutorials:
       - 1. Swap the proposal: tutorial_swap_proposal.md
       - 2. Another articulated object: tutorial_other_object.md

@@ -257,6 +257,8 @@ def _heavy_tailed(
     tail_prob: float = 0.1,
     tail_scale: float = 4.0,
     reset_prob: float = 0.0,
+    reset_to: str = "natural",
+    reset_sigma_deg: float = 5.0,
     off_subspace_sigma_deg: float | None = None,
     sigma_translation_px: float = 2.0,
     sigma_rotation_rad: float = 0.02,
@@ -268,7 +270,10 @@ def _heavy_tailed(
     ``tail_scale * sigma`` otherwise (``sigma_deg`` per joint, pushed into configuration
     space; the pose sigmas for the pose). With ``reset_prob > 0`` each branch (finger) of a
     joint-space state, or the whole configuration, is redrawn from the natural-motion model
-    with that probability per frame (recovery after a loss).
+    with that probability per frame (recovery after a loss): from the model's
+    probabilistic-PCA Gaussian (``reset_to: natural``) or from its basis configurations
+    (``reset_to: bases``: an equal mixture of Gaussians of ``reset_sigma_deg`` per joint
+    around them).
 
     ``off_subspace_sigma_deg`` (joint space): the step is ``sigma_deg`` along the learned
     configuration axes and this (smaller) value off them, a full covariance, with one burst
@@ -300,16 +305,29 @@ def _heavy_tailed(
         return GaussianScaleMixturePrior(state_space, cov, tail_prob, tail_scale)
     if reset_prob <= 0:
         return ScaleMixturePrior(state_space, sig, tail_prob, tail_scale)
-    mean = np.zeros(state_space.dim)
-    cov = np.eye(state_space.dim)
-    if state_space.kind == "joint":
+    if reset_to not in ("natural", "bases"):
+        raise ValueError(f"reset_to must be 'natural' or 'bases', got {reset_to!r}")
+    joint = state_space.kind == "joint"
+    if reset_to == "bases":
+        bases = np.asarray(motion_model.bases, dtype=float)
+        if joint:
+            bases = motion_model.to_joint_angles(bases)
+        mean = np.zeros((bases.shape[0], state_space.dim))
+        mean[:, p:] = bases
+        cov = np.eye(state_space.dim)
+        cov[p:, p:] = articulation_cov(state_space, reset_sigma_deg)
+    else:
+        mean = np.zeros(state_space.dim)
+        cov = np.eye(state_space.dim)
+        if joint:
+            mean[p:], cov[p:, p:] = ppca_covariance(motion_model)
+        else:
+            cov[p:, p:] = np.diag(np.asarray(motion_model.component_variances, dtype=float))
+    if joint:
         groups, _ = _branch_groups(model, state_space)
         groups = [[c for c in g if c >= p] for g in groups]
-        mu, c = ppca_covariance(motion_model)
-        mean[p:], cov[p:, p:] = mu, c
     else:
         groups = [list(range(p, state_space.dim))]
-        cov[p:, p:] = np.diag(np.asarray(motion_model.component_variances, dtype=float))
     return ScaleMixturePrior(
         state_space,
         sig,

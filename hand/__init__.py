@@ -26,9 +26,11 @@ from hand.kinematics import ArticulatedModel, Projection
 from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
 from hand.motion_model import NaturalMotionModel
 from hand.motion_synthetic import generate_natural_motion
+from hand.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.observation import Observation, ObservationPipeline
 from hand.overlay import draw_projection, save_gif, save_png
-from hand.priors import GaussianAXPrior
+from hand.partitions import Partitions, branch_partitions
+from hand.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
 from hand.proposals import ManifoldProposal, RandomSearchProposal
 from hand.render import render_labels, render_silhouettes, silhouette_area
 from hand.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
@@ -59,4 +61,6 @@ __all__ = [
     "load_fixture_trajectory", "list_fixture_trajectories", "DEMO_FIXTURE",
     "StateSpace", "GaussianAXPrior", "ManifoldProposal", "RandomSearchProposal",
     "EdgeLikelihood", "SilhouetteLikelihood", "CombinedLikelihood",
+    "ScaleMixturePrior", "GaussianScaleMixturePrior", "NaturalPosePrior", "ppca_covariance",
+    "Partitions", "branch_partitions",
 ]  # fmt: skip

@@ -6,6 +6,7 @@ import numpy as np
 
 from hand._gaussian import Gaussian, as_covariance, check_covariance
 from hand.state_space import StateSpace
+from smc.logmath import log_sum_exp
 
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
@@ -158,7 +159,9 @@ class ScaleMixturePrior:
     reset_prob
         Probability per group and frame of a reset, in ``[0, 1)``.
     reset_mean, reset_cov
-        ``(D,)`` and ``(D, D)``: the reset distribution (only each group's block is used).
+        ``(D,)`` (or ``(M, D)``: an equal-weight mixture of ``M`` Gaussians, e.g. centred on
+        the natural-motion model's basis configurations) and ``(D, D)``: the reset
+        distribution (only each group's block is used).
 
     Examples
     --------
@@ -200,9 +203,14 @@ class ScaleMixturePrior:
         self._groups = self._check_groups(groups, d)
         self._resets: list[tuple[np.ndarray, np.ndarray, Gaussian]] = []
         if self._groups:
-            mean = np.asarray(reset_mean, dtype=float).reshape(-1)
-            if reset_mean is None or mean.shape != (d,) or not np.all(np.isfinite(mean)):
-                raise ValueError(f"reset_mean must be a finite ({d},) vector with reset_groups")
+            mean = np.atleast_2d(np.asarray(reset_mean, dtype=float))
+            if reset_mean is None or mean.ndim != 2 or mean.shape[1] != d or mean.shape[0] == 0:
+                raise ValueError(
+                    f"reset_mean must be a ({d},) vector or an (M, {d}) array of mixture "
+                    "means with reset_groups"
+                )
+            if not np.all(np.isfinite(mean)):
+                raise ValueError("reset_mean must be finite")
             if reset_cov is None:
                 raise ValueError(f"reset_cov must be a ({d}, {d}) covariance with reset_groups")
             cov = np.asarray(reset_cov, dtype=float)
@@ -210,7 +218,7 @@ class ScaleMixturePrior:
                 raise ValueError(f"reset_cov must be ({d}, {d}), got shape {cov.shape}")
             for j, g in enumerate(self._groups):
                 block = check_covariance(cov[np.ix_(g, g)], len(g), f"reset_cov block {j}")
-                self._resets.append((g, mean[g], Gaussian(block)))
+                self._resets.append((g, mean[:, g], Gaussian(block)))
         grouped = np.zeros(d, dtype=bool)
         for g in self._groups:
             grouped[g] = True
@@ -255,7 +263,8 @@ class ScaleMixturePrior:
         out = x + rng.standard_normal(x.shape) * scale * self.sigmas
         for g, mean, gauss in self._resets:
             reset = rng.random(x.shape[0]) < self.reset_prob
-            fresh = gauss.sample(np.broadcast_to(mean, (x.shape[0], g.size)), rng)
+            pick = rng.integers(mean.shape[0], size=x.shape[0]) if mean.shape[0] > 1 else 0
+            fresh = gauss.sample(np.broadcast_to(mean[pick], (x.shape[0], g.size)), rng)
             out[:, g] = np.where(reset[:, None], fresh, out[:, g])
         return out
 
@@ -275,9 +284,9 @@ class ScaleMixturePrior:
         log_keep = np.log1p(-self.reset_prob)
         log_reset = np.log(self.reset_prob) if self.reset_prob > 0 else -np.inf
         for g, mean, gauss in self._resets:
-            fresh = gauss.log_pdf_paired(
-                new[..., g].reshape(-1, g.size), np.broadcast_to(mean, (1, g.size))
-            ).reshape(new.shape[:-1])
+            flat = new[..., g].reshape(-1, g.size)
+            comps = np.stack([gauss.log_pdf_paired(flat, m[None]) for m in mean], axis=1)
+            fresh = (log_sum_exp(comps, axis=1) - np.log(mean.shape[0])).reshape(new.shape[:-1])
             fresh = np.broadcast_to(fresh, out.shape)
             out = out + np.logaddexp(log_keep + self._walk(u, g), log_reset + fresh)
         return out

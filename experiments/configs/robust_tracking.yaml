@@ -89,7 +89,7 @@ methods:
   - name: recommended
     state_space: config
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
-    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     n_particles: 2000
     ess_threshold: 1.0
   # ---- the same soft prior and dynamics with the other updates
@@ -123,19 +123,28 @@ methods:
   - name: tempered_kd
     state_space: config
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
-    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
-  # ---- the paper's manifold proposal with the soft prior, tempered
+  # ---- the paper's manifold proposal with the soft prior and heavy-tailed dynamics
   - name: manifold_tempered
     state_space: config
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     proposal:
       name: manifold
       params: {sigma: 0.1, sigma_deg: 2.0, sigma_translation_px: 2.0, defensive_fraction: 0.2}
-    likelihood: {name: edge_silhouette, params: {natural_prior: 1.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 3}}
     n_particles: 150
+    ess_threshold: 1.0
+  - name: manifold_natural
+    state_space: config
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    proposal:
+      name: manifold
+      params: {sigma: 0.1, sigma_deg: 2.0, sigma_translation_px: 2.0, defensive_fraction: 0.2}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
+    n_particles: 800
     ess_threshold: 1.0
 output: {plots: true, animation: true}
