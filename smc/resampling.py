@@ -190,15 +190,31 @@ def _multinomial(w: np.ndarray, s: np.ndarray, n: int, cp: np.ndarray) -> np.nda
 def _from_counts(k: np.ndarray, m: int) -> np.ndarray:
     """Ancestors from ``k[i]`` = number of draws with ancestor <= i (non-decreasing, ``k[-2]
     == m``; ``k[-1]`` a sentinel > m): draw ``j`` descends from the first ``i`` with ``k[i]
-    > j``, found by one branch-free merge of the counts with ``0 .. m - 1``."""
+    > j``, found by a branch-free merge of the counts with ``0 .. m - 1`` run from both ends
+    at once (two independent chains)."""
     out = np.empty(m, dtype=np.int64)
-    i = 0
-    j = 0
-    while j < m:
-        take = k[i] <= j
-        out[j] = i
-        i += take
-        j += 1 - take
+    half = m // 2
+    fi, fj = 0, 0  # forwards over draws 0 .. half - 1
+    bi, bj = k.shape[0] - 2, m - 1  # backwards over draws m - 1 .. half
+    while fj < half and bj >= half:
+        ft = k[fi] <= fj
+        out[fj] = fi
+        fi += ft
+        fj += 1 - ft
+        bt = (bi > 0) & (k[bi - 1] > bj)
+        out[bj] = bi
+        bi -= bt
+        bj -= 1 - bt
+    while fj < half:
+        ft = k[fi] <= fj
+        out[fj] = fi
+        fi += ft
+        fj += 1 - ft
+    while bj >= half:
+        bt = (bi > 0) & (k[bi - 1] > bj)
+        out[bj] = bi
+        bi -= bt
+        bj -= 1 - bt
     return out
 
 
