@@ -89,7 +89,8 @@ def run_one(config: Any, method: str, temperature: float, seed: int) -> dict[str
         lo, hi = weighted_quantiles(tips, ps.weights, (0.05, 0.95))
         inside.append(((truth[t] >= lo) & (truth[t] <= hi)).mean())
         width.append(float((hi - lo).mean()))
-        mean_tips = np.einsum("n,nfc->fc", ps.weights, tips)
+        # the tracking figures from the mean state, as the runner and the results table
+        mean_tips = fingertips(model, *space.to_render(ps.mean[None]))[0]
         err.append(float(np.linalg.norm(mean_tips - truth[t], axis=-1).mean()))
         evals.append(diag.n_likelihood_evals)
 

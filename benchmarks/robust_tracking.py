@@ -19,8 +19,10 @@ Usage::
     python benchmarks/robust_tracking.py --quick --json out.json      # smoke run (seconds)
 
 Data: ``--shared``, else ``$HANDSMC_SHARED_DATA``, else ``../shared/data/real_glove`` beside
-the repository; without it the four shipped test-subject excerpts are used (the report
-says so). ``--json`` keys: ``recordings``, ``seeds``, ``frames``, ``table`` (per method:
+the repository; without it the run stops, unless ``--allow-fixtures`` (then the four
+shipped test-subject excerpts are tracked and the report says so).
+
+``--json`` keys: ``recordings``, ``seeds``, ``frames``, ``table`` (per method:
 the aggregate summary incl. ``evals_per_frame``, ``tracked_fraction``,
 ``min_tracked_fraction``, ``mean_tip_error_px``, ``tip_error_hl``), ``per_recording``,
 ``failed_runs``, ``wall_s``.
@@ -29,7 +31,6 @@ the aggregate summary incl. ``evals_per_frame``, ``tracked_fraction``,
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -44,6 +45,7 @@ if str(ROOT) not in sys.path:
 from experiments.io import atomic_write_text, write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
+from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
 from experiments.sweep import run_sweep  # noqa: E402
 
 #: Eight test-subject recordings: both subjects, every object, none of them shipped as a
@@ -56,14 +58,6 @@ BEGIN = "<!-- BEGIN GENERATED: benchmarks/robust_tracking.py -->"
 END = "<!-- END GENERATED: benchmarks/robust_tracking.py -->"
 
 
-def shared_data(arg: str | None) -> Path:
-    """The real_glove folder: the argument, ``$HANDSMC_SHARED_DATA`` or ``../shared`` beside."""
-    if arg:
-        return Path(arg)
-    env = os.environ.get("HANDSMC_SHARED_DATA")
-    return Path(env) if env else ROOT.parent / "shared" / "data" / "real_glove"
-
-
 def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     """Trajectory CSVs to track and a note on where they came from."""
     from hand.fixtures import list_fixture_trajectories
@@ -71,16 +65,23 @@ def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     shipped = [f"package://hand/data/trajectories/{n}.csv" for n in list_fixture_trajectories()]
     if args.quick:
         return shipped[:1], "one shipped test-subject excerpt (quick run)"
-    try:
-        from hand.glove import export_test_trajectories
+    from hand.glove import export_test_trajectories
 
-        out = work / "trajectories"
-        if not sorted(out.glob("s*.csv")):
-            export_test_trajectories(out, shared_data(args.shared))
-        paths = [str(out / f"{n}.csv") for n in RECORDINGS]
-        return paths, f"{len(paths)} test-subject recordings: " + ", ".join(RECORDINGS)
-    except FileNotFoundError:
-        return shipped, "the four shipped test-subject excerpts (no shared data found)"
+    out = work / "trajectories"
+    if not sorted(out.glob("s*.csv")):
+        folder = Path(args.shared) if args.shared else shared_data_dir()
+        try:
+            export_test_trajectories(out, folder)
+        except FileNotFoundError as err:
+            if not args.allow_fixtures:
+                raise SystemExit(
+                    f"no CyberGlove recordings at {display_path(folder)} ({err}); give "
+                    "--shared or $HANDSMC_SHARED_DATA, or --allow-fixtures to track the "
+                    "four shipped excerpts instead"
+                ) from None
+            return shipped, "the four shipped test-subject excerpts (no shared data found)"
+    paths = [str(out / f"{n}.csv") for n in RECORDINGS]
+    return paths, f"{len(paths)} test-subject recordings: " + ", ".join(RECORDINGS)
 
 
 def per_recording(payloads: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
@@ -161,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="write the figures here")
     ap.add_argument("--quick", action="store_true", help="a smoke run: 1 sequence, few frames")
     ap.add_argument("--shared", help="the real_glove data folder")
+    ap.add_argument("--allow-fixtures", action="store_true",
+                    help="without the shared data, track the shipped excerpts")  # fmt: skip
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "out" / "robust_tracking",
                     help="sweep folder (resumable)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=1)

@@ -89,6 +89,7 @@ moved off the silhouette costs ``2 c`` per pixel it uncovers, whatever the total
 from __future__ import annotations
 
 import math
+import numbers
 import threading
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -1070,7 +1071,9 @@ class CombinedLikelihood:
         if prior is not None and not callable(getattr(prior, "log_density", None)):
             raise TypeError(f"prior must have a log_density method, got {type(prior).__name__}")
         self.prior = prior
-        if not (isinstance(temperature, int | float) and math.isfinite(temperature)):
+        if isinstance(temperature, bool) or not (
+            isinstance(temperature, numbers.Real) and math.isfinite(temperature)
+        ):
             raise TypeError(f"temperature must be a positive number, got {temperature!r}")
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature}")

@@ -11,6 +11,16 @@ from smc.logmath import log_sum_exp
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
 
+def _block_diagonal(cov: np.ndarray, groups: list[list[int]]) -> bool:
+    """No covariance between dimensions of different groups (ungrouped ones count as one)."""
+    d = cov.shape[0]
+    label = np.full(d, -1)
+    for j, g in enumerate(groups):
+        label[np.asarray(g, dtype=np.int64)] = j
+    cross = label[:, None] != label[None, :]
+    return bool(np.all(cov[cross] == 0.0))
+
+
 class GaussianAXPrior:
     """Linear-Gaussian transition prior on ``[pose | articulation]`` states.
 
@@ -102,6 +112,14 @@ class GaussianAXPrior:
         if x.ndim != 2 or x.shape[1] != self.dim:
             raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
         return x
+
+    def factorises_over(self, groups: list[list[int]]) -> bool:
+        """Whether the transition density factorises across ``groups`` given the parent.
+
+        True when the noise covariance has no entries between different groups (the
+        drift may mix the parent's coordinates; the groups' draws stay independent).
+        """
+        return _block_diagonal(self.noise_cov, groups)
 
     def mean(self, states: np.ndarray) -> np.ndarray:
         """Conditional mean ``F x + c`` of the next state, ``(N, D)``."""
@@ -228,6 +246,12 @@ class ScaleMixturePrior:
         self._log_core = np.log1p(-rho) - half_log_2pi
         self._log_tail = (np.log(rho) if rho > 0 else -np.inf) - half_log_2pi - np.log(kap)
         self._log_sig = np.log(s)
+
+    def factorises_over(self, groups: list[list[int]]) -> bool:
+        """Whether the density factorises across ``groups``: every reset group lies inside
+        one of them (the per-dimension walk factorises over any grouping)."""
+        sets = [set(int(c) for c in g) for g in groups]
+        return all(any(set(g.tolist()) <= s for s in sets) for g in self._groups)
 
     @staticmethod
     def _check_groups(groups: list[list[int]], d: int) -> list[np.ndarray]:
@@ -372,6 +396,10 @@ class GaussianScaleMixturePrior:
         x = self._check(states, "states")
         scale = np.where(rng.random(x.shape[0]) < self.tail_prob, self.tail_scale, 1.0)
         return x + (rng.standard_normal(x.shape) @ self._core.chol.T) * scale[:, None]
+
+    def factorises_over(self, groups: list[list[int]]) -> bool:
+        """Never across two or more groups: one burst scale is shared by the whole state."""
+        return len([g for g in groups if len(g)]) <= 1
 
     def _mix(self, core: np.ndarray, wide: np.ndarray) -> np.ndarray:
         if self.tail_prob == 0.0:

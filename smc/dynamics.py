@@ -44,6 +44,16 @@ class LinearGaussianPrior:
         """State dimension ``D``."""
         return int(self.A.shape[0])
 
+    def factorises_over(self, groups: list[list[int]]) -> bool:
+        """Whether ``x' | x`` factorises across ``groups``: ``Q`` block-diagonal over them
+        (``A`` may mix the parent's coordinates; ungrouped dimensions count as one group).
+        """
+        q = np.asarray(self.Q)
+        label = np.full(q.shape[0], -1)
+        for j, g in enumerate(groups):
+            label[np.asarray(g, dtype=np.int64)] = j
+        return bool(np.all(q[label[:, None] != label[None, :]] == 0.0))
+
     def mean(self, states: np.ndarray) -> np.ndarray:
         """Predicted means ``A x`` of the children of ``states``.
 

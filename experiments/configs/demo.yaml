@@ -1,10 +1,13 @@
-# `handsmc demo`: the paper's comparison (experiments/configs/paper_comparison.yaml) on one
-# shipped test-subject recording (300 frames, 10 s at 30 Hz) with the shipped
-# configuration-space model, sized to finish in a few minutes on 2 cores.
+# `handsmc demo`: the paper's comparison (experiments/configs/paper_comparison.yaml) and the
+# recommended tracker (experiments/configs/robust_tracking.yaml) on one shipped test-subject
+# recording (300 frames, 10 s at 30 Hz) with the shipped configuration-space model, sized to
+# finish in a few minutes on 2 cores.
 name: demo
 description: >
-  The paper's comparison on one real test-subject recording (subject 6, tying a wire
-  harness; 300 frames at 30 Hz), one seed. To fit in a few minutes on 2 cores, every
+  The paper's comparison and the recommended tracker (the natural-motion model as a soft
+  prior, heavy-tailed dynamics, tempered likelihood; experiments/configs/robust_tracking.yaml)
+  on one real test-subject recording (subject 6, tying a wire harness; 300 frames at 30 Hz),
+  one seed. To fit in a few minutes on 2 cores, every
   method's N is 5x smaller than in the paper (random search and CONDENSATION 20-D: 1000
   instead of 5000, CONDENSATION k-D: 600 instead of 3000) except the manifold sampler's
   (100, as in the paper), and frames are rendered without anti-aliasing. The full
@@ -76,4 +79,10 @@ methods:
     weighting: marginal
     n_particles: 100
     ess_threshold: 0.5
+  - name: recommended
+    state_space: config
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
+    n_particles: 2000
+    ess_threshold: 1.0
 output: {plots: true, animation: true, animation_frames: 100}

@@ -149,6 +149,22 @@ class PartitionedUpdate:
         dim = _known_dim(prior, likelihood, initial, proposal)
         if dim is not None:
             self._check_dim(dim)
+        from_prior = proposes_from_prior(proposal)
+        sampler, name = (prior, "prior") if from_prior else (proposal, "proposal")
+        factorises = getattr(sampler, "factorises_over", None)
+        if callable(factorises) and not factorises([list(g) for g in self.partitions]):
+            raise ValueError(
+                f"PartitionedUpdate needs a {name} that factorises across the partitions "
+                f"given the parent (block-diagonal dynamics); {type(sampler).__name__} "
+                f"says it does not for partitions {[list(g) for g in self.partitions]}"
+            )
+
+    @staticmethod
+    def _earlier_parts_ratio(s_new: np.ndarray, s_prev: np.ndarray) -> np.ndarray:
+        """``log prod_{i<j} g_i(x_new) / g_i(x_before)``: 0 when each part sees only its
+        own group; needed when parts depend on later groups' dimensions (occlusion)."""
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isneginf(s_new), -np.inf, s_new - s_prev)
 
     def update(self, ctx: FrameContext) -> UpdateResult:
         """Sample the groups in order, then correct to the full likelihood.
@@ -207,9 +223,7 @@ class PartitionedUpdate:
             parts = ctx.log_likelihood_parts(x, k)
             s_new = parts[:, :j].sum(axis=1)
             if j > 0:  # the earlier parts at the refreshed state versus the previous one
-                with np.errstate(invalid="ignore"):
-                    ratio = np.where(np.isneginf(s_new), -np.inf, s_new - s_prev)
-                log_w = log_w + ratio
+                log_w = log_w + self._earlier_parts_ratio(s_new, s_prev)
             g = parts[:, j]
             if self.tempered is None:
                 log_w = log_w + g

@@ -214,3 +214,46 @@ def test_marginal_weighting_and_a_wrong_tempered_are_rejected():
         _filter(smc.PartitionedUpdate(GROUPS), weighting="marginal")
     with pytest.raises(TypeError, match="tempered must be a smc.TemperedUpdate"):
         smc.PartitionedUpdate(GROUPS, tempered=0.5)
+
+
+class CrossLikelihood(BlockLikelihood):
+    """Parts that see the other group's dimensions (as the hand's parts do through
+    occlusion): importance functions only; the final correction keeps the filter exact."""
+
+    def log_likelihood_parts(self, states: np.ndarray, observation: np.ndarray) -> np.ndarray:
+        parts = super().log_likelihood_parts(states, observation)
+        parts[:, 0] += 1.5 * np.tanh(states[:, 2])
+        parts[:, 1] -= 0.3 * states[:, 0] ** 2
+        return parts
+
+
+class WithoutEarlierRatio(smc.PartitionedUpdate):
+    """WRONG: ignores how refreshing group j changes the earlier groups' parts."""
+
+    @staticmethod
+    def _earlier_parts_ratio(s_new, s_prev):
+        return np.zeros_like(s_new)
+
+
+def test_parts_that_see_other_groups_stay_exact_and_the_ratio_is_needed():
+    base = block_model(1.0)
+    cross = type(base)(base.name + "-cross", base.initial, base.prior,
+                       CrossLikelihood(GROUPS, list(np.diag(base.likelihood.R))),
+                       base.observations, base.rw_cov)  # fmt: skip
+    good = compare_update_to_kalman(
+        cross, "bootstrap", smc.PartitionedUpdate(GROUPS), 0.5, n_particles=400, n_frames=5
+    )
+    bad = compare_update_to_kalman(
+        cross, "bootstrap", WithoutEarlierRatio(GROUPS), 0.5, n_particles=400, n_frames=5
+    )
+    assert good.evidence_ok and good.means_ok, good
+    assert not (bad.evidence_ok and bad.means_ok), bad
+
+
+def test_dynamics_that_do_not_factorise_are_refused():
+    base = block_model(1.0)
+    q = np.full((4, 4), 0.05) + np.eye(4) * 0.25  # noise couples the two groups
+    prior = smc.LinearGaussianPrior(np.eye(4), q)
+    with pytest.raises(ValueError, match="factorises across the partitions"):
+        smc.ParticleFilter(initial=base.initial, prior=prior, likelihood=base.likelihood,
+                           update=smc.PartitionedUpdate(GROUPS), n_particles=10)  # fmt: skip
