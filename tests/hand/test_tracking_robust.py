@@ -27,7 +27,9 @@ def scene():
     space = StateSpace.joint_space(model.joint_names)
     rng = np.random.default_rng(0)
     angles = load_fixture_trajectory("s7_zip_tie_t1").angles
-    obs = ObservationPipeline().process(SyntheticRenderer(spec, rng=rng).render(angles[0], POSE, rng).image)
+    obs = ObservationPipeline().process(
+        SyntheticRenderer(spec, rng=rng).render(angles[0], POSE, rng).image
+    )
     truth = space.from_render(angles[0][None], POSE[None])[0]
     return model, space, obs, truth
 
@@ -37,10 +39,14 @@ def test_scale_mixture_density_is_the_mixture_and_normalised():
     space = StateSpace.joint_space(("a",), pose="none")
     prior = ScaleMixturePrior(space, [2.0], tail_prob=0.2, tail_scale=5.0)
     x = np.linspace(-40, 40, 9)[:, None]
-    want = np.log(0.8 * stats.norm.pdf(x[:, 0], 1.0, 2.0) + 0.2 * stats.norm.pdf(x[:, 0], 1.0, 10.0))
+    want = np.log(
+        0.8 * stats.norm.pdf(x[:, 0], 1.0, 2.0) + 0.2 * stats.norm.pdf(x[:, 0], 1.0, 10.0)
+    )
     got = prior.log_density_paired(x, np.ones_like(x))
     np.testing.assert_allclose(got, want, rtol=1e-12)
-    total, _ = integrate.quad(lambda v: np.exp(prior.log_density_paired(np.array([[v]]), np.zeros((1, 1)))[0]), -80, 80)
+    total, _ = integrate.quad(
+        lambda v: np.exp(prior.log_density_paired(np.array([[v]]), np.zeros((1, 1)))[0]), -80, 80
+    )
     assert total == pytest.approx(1.0, abs=1e-8)
 
 
@@ -92,7 +98,9 @@ def test_ppca_prior_is_the_gaussian_and_its_parts_sum_to_it():
     space = StateSpace.joint_space(mm.joint_names)
     groups = [[], [0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11], [12, 13, 14, 15], [16, 17, 18, 19]]
     prior = NaturalPosePrior(space, mean, cov, weight=0.7, groups=groups)
-    x = np.concatenate([np.zeros((5, 2)), mean + np.random.default_rng(3).normal(size=(5, 20)) * 15], 1)
+    x = np.concatenate(
+        [np.zeros((5, 2)), mean + np.random.default_rng(3).normal(size=(5, 20)) * 15], 1
+    )
     want = 0.7 * stats.multivariate_normal.logpdf(x[:, 2:], mean, cov)
     np.testing.assert_allclose(prior.log_density(x), want, rtol=1e-10)
     np.testing.assert_allclose(prior.log_density_parts(x).sum(1), want, rtol=1e-10)
@@ -127,7 +135,9 @@ def test_parts_sum_to_the_likelihood_and_temperature_divides(scene):
 
 def test_a_finger_part_sees_only_its_finger(scene):
     model, space, obs, truth = scene
-    lik = CombinedLikelihood([(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)])
+    lik = CombinedLikelihood(
+        [(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)]
+    )
     x = np.repeat(truth[None], 2, axis=0)
     x[1, 18:22] += [40.0, 10.0, 40.0, 30.0]  # move the little finger only
     parts = lik.log_likelihood_parts(x, obs)
@@ -155,7 +165,9 @@ def test_branch_partitions_of_the_hand_and_errors():
 
 def test_partitioned_update_runs_on_the_hand_and_replays(scene):
     model, space, obs, truth = scene
-    lik = CombinedLikelihood([(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)])
+    lik = CombinedLikelihood(
+        [(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)]
+    )
     prior = ScaleMixturePrior(space, np.full(space.dim, 2.0), 0.1, 4.0)
     parts = branch_partitions(model, space).state_partitions
 
