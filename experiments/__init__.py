@@ -4,8 +4,8 @@ Examples
 --------
 >>> import experiments
 >>> cfg = experiments.load_config("demo", ["sequence.n_frames=30", "seeds=[0]"])
->>> [m.name for m in cfg.methods][-1]
-'manifold_is'
+>>> [m.name for m in cfg.methods][-2:]
+['manifold_is', 'recommended']
 
 Then ``experiments.run_experiment(cfg, "out")`` writes the run folder (see
 :mod:`experiments.experiment`), and ``experiments.run_sweep(cfg, "sweep", {"n_particles":

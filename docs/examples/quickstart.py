@@ -45,4 +45,5 @@ assert set(summary["methods"]) == {
     "condensation_20d",
     "condensation_kd",
     "manifold_is",
+    "recommended",
 }
