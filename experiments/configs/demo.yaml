@@ -4,8 +4,8 @@
 # finish in a few minutes on 2 cores.
 name: demo
 description: >
-  The paper's comparison and the recommended tracker (the natural-motion model as a soft
-  prior, heavy-tailed dynamics, tempered likelihood; experiments/configs/robust_tracking.yaml)
+  The paper's comparison and the recommended tracker (tempered SMC with the natural-motion
+  model as a soft prior and heavy-tailed dynamics; experiments/configs/robust_tracking.yaml)
   on one real test-subject recording (subject 6, tying a wire harness; 300 frames at 30 Hz),
   one seed. To fit in a few minutes on 2 cores, every
   method's N is 5x smaller than in the paper (random search and CONDENSATION 20-D: 1000
@@ -83,6 +83,7 @@ methods:
     state_space: config
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
-    n_particles: 2000
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
     ess_threshold: 1.0
 output: {plots: true, animation: true, animation_frames: 100}

@@ -85,12 +85,14 @@ methods:
     weighting: marginal
     n_particles: 100
     ess_threshold: 0.5
-  # ---- the recommended tracker (see docs/results.md for how it was chosen)
+  # ---- the recommended tracker: the best measured at <= 3000 likelihood evaluations per
+  # frame in docs/results.md (the settings of tempered_kd, which was best in the first run)
   - name: recommended
     state_space: config
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
-    n_particles: 2000
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
     ess_threshold: 1.0
   # ---- the same soft prior and dynamics with the other updates
   - name: condensation_20d_natural
