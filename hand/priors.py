@@ -11,6 +11,31 @@ from smc.logmath import log_sum_exp
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
 
+class _StatePrior:
+    """Shared plumbing of the priors: the state dimension and the input checks."""
+
+    state_space: StateSpace
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
+    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim:
+            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
+        return x
+
+    @staticmethod
+    def _check_tails(tail_prob: float, tail_scale: float) -> tuple[float, float]:
+        if not 0.0 <= float(tail_prob) < 1.0:
+            raise ValueError(f"tail_prob must be in [0, 1), got {tail_prob}")
+        if not float(tail_scale) >= 1.0:
+            raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
+        return float(tail_prob), float(tail_scale)
+
+
 def _block_diagonal(cov: np.ndarray, groups: list[list[int]]) -> bool:
     """No covariance between dimensions of different groups (ungrouped ones count as one)."""
     d = cov.shape[0]
@@ -21,7 +46,7 @@ def _block_diagonal(cov: np.ndarray, groups: list[list[int]]) -> bool:
     return bool(np.all(cov[cross] == 0.0))
 
 
-class GaussianAXPrior:
+class GaussianAXPrior(_StatePrior):
     """Linear-Gaussian transition prior on ``[pose | articulation]`` states.
 
     The articulation follows ``N(A X_t + c, Sigma_2)``; the global pose diffuses on its own,
@@ -102,17 +127,6 @@ class GaussianAXPrior:
         pose_cov = as_covariance(pose_sigma, p, "pose_sigma") if p else None
         return cls(state_space, cov, A=A, pose_cov=pose_cov)
 
-    @property
-    def dim(self) -> int:
-        """State dimension D."""
-        return self.state_space.dim
-
-    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.dim:
-            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
-        return x
-
     def factorises_over(self, groups: list[list[int]]) -> bool:
         """Whether the transition density factorises across ``groups`` given the parent.
 
@@ -143,7 +157,7 @@ class GaussianAXPrior:
         return self._noise.log_pdf_paired(new, self.mean(old))
 
 
-class ScaleMixturePrior:
+class ScaleMixturePrior(_StatePrior):
     """Heavy-tailed random walk with optional per-group resets to a natural distribution.
 
     Each dimension moves by a two-component Gaussian scale mixture, ``x_t[d] = x_{t-1}[d] +
@@ -207,10 +221,7 @@ class ScaleMixturePrior:
         s = np.asarray(sigmas, dtype=float).reshape(-1)
         if s.shape != (d,) or not np.all(np.isfinite(s)) or not np.all(s > 0):
             raise ValueError(f"sigmas must be {d} positive finite numbers, got {s.tolist()}")
-        if not 0.0 <= float(tail_prob) < 1.0:
-            raise ValueError(f"tail_prob must be in [0, 1), got {tail_prob}")
-        if not float(tail_scale) >= 1.0:
-            raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
+        tail_prob, tail_scale = self._check_tails(tail_prob, tail_scale)
         if not 0.0 <= float(reset_prob) < 1.0:
             raise ValueError(f"reset_prob must be in [0, 1), got {reset_prob}")
         self.sigmas = s
@@ -269,17 +280,6 @@ class ScaleMixturePrior:
                 out.append(np.asarray(idx, dtype=np.int64))
         return out
 
-    @property
-    def dim(self) -> int:
-        """State dimension D."""
-        return self.state_space.dim
-
-    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.dim:
-            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
-        return x
-
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
         x = self._check(states, "states")
@@ -335,7 +335,7 @@ class ScaleMixturePrior:
         return out
 
 
-class GaussianScaleMixturePrior:
+class GaussianScaleMixturePrior(_StatePrior):
     """Random walk whose step is a two-scale Gaussian mixture with a full covariance.
 
     ``x_t = x_{t-1} + s e`` with ``e ~ N(0, Sigma)`` and ``s = 1`` with probability ``1 - rho``,
@@ -371,25 +371,9 @@ class GaussianScaleMixturePrior:
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
         self.cov = check_covariance(cov, state_space.dim, "cov")
-        if not 0.0 <= float(tail_prob) < 1.0:
-            raise ValueError(f"tail_prob must be in [0, 1), got {tail_prob}")
-        if not float(tail_scale) >= 1.0:
-            raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
-        self.tail_prob = float(tail_prob)
-        self.tail_scale = float(tail_scale)
+        self.tail_prob, self.tail_scale = self._check_tails(tail_prob, tail_scale)
         self._core = Gaussian(self.cov)
         self._wide = Gaussian(self.cov * self.tail_scale**2)
-
-    @property
-    def dim(self) -> int:
-        """State dimension D."""
-        return self.state_space.dim
-
-    def _check(self, x: np.ndarray, name: str) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.dim:
-            raise ValueError(f"{name} must be (N, {self.dim}), got shape {x.shape}")
-        return x
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
