@@ -97,12 +97,19 @@ def display_path(path: str | Path, environ: Mapping[str, str] | None = None) -> 
     '.../data/real_glove'
     """
     env = os.environ if environ is None else environ
+    # as written first (a ../shared that is a symbolic link still reads ../shared), then
+    # with links resolved
+    given = Path(os.path.abspath(Path(path).expanduser()))
     p = Path(path).expanduser().resolve()
     value = (env.get(SHARED_DATA_ENV) or "").strip()
     if value and Path(value).expanduser().resolve() == p:
         return f"${SHARED_DATA_ENV}"
     root = repository_root()
     bases = (root, root.parent) if len(root.parent.parts) > 1 else (root,)  # never "/"
+    for base in bases:
+        if given == base or base in given.parents:
+            p = given
+            break
     for base in bases:
         if p == base or base in p.parents:
             return Path(os.path.relpath(p, root)).as_posix()

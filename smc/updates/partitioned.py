@@ -152,7 +152,11 @@ class PartitionedUpdate:
         from_prior = proposes_from_prior(proposal)
         sampler, name = (prior, "prior") if from_prior else (proposal, "proposal")
         factorises = getattr(sampler, "factorises_over", None)
-        if callable(factorises) and not factorises([list(g) for g in self.partitions]):
+        groups = [list(g) for g in self.partitions]
+        if dim is not None:  # dimensions in no group are proposed with the first one
+            covered = {c for g in groups for c in g}
+            groups[0] += [c for c in range(dim) if c not in covered]
+        if callable(factorises) and not factorises(groups):
             raise ValueError(
                 f"PartitionedUpdate needs a {name} that factorises across the partitions "
                 f"given the parent (block-diagonal dynamics); {type(sampler).__name__} "

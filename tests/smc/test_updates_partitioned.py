@@ -112,7 +112,7 @@ def test_diagnostics_count_stages_and_evaluations():
     lik = BlockLikelihood(groups, [0.4, 0.5, 0.4, 0.6])
     pf = smc.ParticleFilter(
         initial=EXACT.initial,
-        prior=EXACT.prior,
+        prior=smc.LinearGaussianPrior(0.9 * np.eye(4), 0.3 * np.eye(4)),  # factorises
         likelihood=lik,
         update=smc.PartitionedUpdate(groups),
         n_particles=n,
