@@ -59,7 +59,8 @@ def shared_data_dir(environ: Mapping[str, str] | None = None) -> Path:
     value = (env.get(SHARED_DATA_ENV) or "").strip()
     if value:
         return Path(value).expanduser()
-    return (repository_root() / SHARED_DATA_BESIDE_CLONE).resolve()
+    # normalised, not resolved: a ../shared that is a symbolic link keeps its name
+    return Path(os.path.normpath(repository_root() / SHARED_DATA_BESIDE_CLONE))
 
 
 def in_ci(environ: Mapping[str, str] | None = None) -> bool:
