@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_default_is_beside_the_clone_and_the_variable_wins(monkeypatch, tmp_path):
     monkeypatch.delenv("HANDSMC_SHARED_DATA", raising=False)
     assert repository_root() == ROOT
-    assert shared_data_dir() == (ROOT.parent / "shared" / "data" / "real_glove").resolve()
+    want = ROOT.parent / "shared" / "data" / "real_glove"
+    assert shared_data_dir() == want and not any(p == ".." for p in shared_data_dir().parts)
     monkeypatch.setenv("HANDSMC_SHARED_DATA", str(tmp_path))
     assert shared_data_dir() == tmp_path
 
