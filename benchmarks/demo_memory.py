@@ -1,7 +1,7 @@
 """Memory of ``handsmc demo`` and of one run as the number of frames grows.
 
 (a) ``handsmc demo`` (5 methods x 300 frames, 2 worker processes) under a sampler that reads
-    every 0.25 s the resident memory of the whole process tree from ``/proc``: the peak of
+    every 0.25 s the resident memory of the whole process tree (psutil): the peak of
     the summed PSS (proportional set size: pages shared by the forked workers, such as the
     sequence they inherit, count once) and, for comparison, of the summed RSS (shared pages
     counted in every process), and the largest single process.
@@ -21,8 +21,9 @@ Measured on 2 shared cores (numpy 2.4, numba 0.68), the same day: before = commi
 every observation a run touched, plus float64 grey frames), after = this version::
 
     python benchmarks/demo_memory.py           # after
-    git archive 4737929 | tar -x -C /tmp/b && cp benchmarks/demo_memory.py /tmp/b/benchmarks/
-    (cd /tmp/b && PYTHONPATH=/tmp/b python benchmarks/demo_memory.py)   # before
+    mkdir before && git archive 4737929 | tar -x -C before
+    cp benchmarks/demo_memory.py before/benchmarks/
+    (cd before && PYTHONPATH=. python benchmarks/demo_memory.py)        # before
 
 =================================================  =========  =========
 figure                                             before     after
@@ -46,42 +47,35 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-
-def _tree(pid: int) -> list[int]:
-    kids: dict[int, list[int]] = {}
-    for p in os.listdir("/proc"):
-        if p.isdigit():
-            try:
-                with open(f"/proc/{p}/stat") as f:
-                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
-                kids.setdefault(ppid, []).append(int(p))
-            except OSError:
-                pass
-    out, stack = [], [pid]
-    while stack:
-        q = stack.pop()
-        out.append(q)
-        stack.extend(kids.get(q, []))
-    return out
+import psutil
 
 
-def _field(path: str, name: str) -> int:
-    """A ``kB`` field of a ``/proc`` status file (0 when the process is gone)."""
+def _tree(pid: int) -> list[psutil.Process]:
+    """The process and its descendants (psutil), those still alive."""
     try:
-        with open(path) as f:
-            for line in f:
-                if line.startswith(name):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
+        root = psutil.Process(pid)
+        return [root, *root.children(recursive=True)]
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _memory(procs: list[psutil.Process]) -> tuple[list[int], list[int]]:
+    """Resident and proportional set sizes (bytes) of the processes still alive."""
+    rss, pss = [], []
+    for p in procs:
+        try:
+            full = p.memory_full_info()
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            continue
+        rss.append(full.rss)
+        pss.append(getattr(full, "pss", full.rss))
+    return rss, pss
 
 
 def demo_memory(out_dir: Path) -> dict:
@@ -91,14 +85,13 @@ def demo_memory(out_dir: Path) -> dict:
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
     pss = rss = single = 0
     while proc.poll() is None:
-        pids = _tree(proc.pid)
-        r = [_field(f"/proc/{p}/status", "VmRSS:") for p in pids]
-        pss = max(pss, sum(_field(f"/proc/{p}/smaps_rollup", "Pss:") for p in pids))
-        rss, single = max(rss, sum(r)), max(single, max(r))
+        r, ps = _memory(_tree(proc.pid))
+        if r:
+            pss, rss, single = max(pss, sum(ps)), max(rss, sum(r)), max(single, max(r))
         time.sleep(0.25)
     if proc.returncode:
         raise SystemExit(f"handsmc demo failed ({proc.returncode})")
-    mib = 1.0 / 1024
+    mib = 1.0 / 2**20
     return {"peak_pss_mib": pss * mib, "peak_rss_sum_mib": rss * mib,
             "largest_process_mib": single * mib, "wall_s": time.perf_counter() - t0}  # fmt: skip
 
@@ -110,7 +103,8 @@ def run_growth() -> dict:
 
     cfg = select_methods(load_config("demo", []), ["manifold_is"])
     rss = []
-    run_single(cfg, on_frame=lambda t, n: rss.append(_field("/proc/self/status", "VmRSS:")))
+    me = psutil.Process()
+    run_single(cfg, on_frame=lambda t, n: rss.append(me.memory_info().rss / 1024))
     tail = rss[-200:]
     slope = (tail[-1] - tail[0]) / max(len(tail) - 1, 1)
     return {"frames": len(rss), "rss_after_10_mib": rss[9] / 1024,

@@ -112,16 +112,16 @@ def curve_plot(curves: dict[str, dict[int, tuple[float, float]]], path: Path) ->
     plt.close(fig)
 
 
-def write_docs(docs: Path, section: str) -> Path:
-    """Replace the generated section of docs/results.md (create the file if needed)."""
+def write_docs(docs: Path, section: str, begin: str = BEGIN, end: str = END) -> Path:
+    """Replace a generated section of docs/results.md (append it, or create the file)."""
     path = docs / "results.md"
-    block = f"{BEGIN}\n{section}\n{END}"
-    if path.exists() and BEGIN in (text := path.read_text()) and END in text:
-        head, rest = text.split(BEGIN, 1)
-        new = head + block + rest.split(END, 1)[1]
+    block = f"{begin}\n{section}\n{end}"
+    text = path.read_text() if path.exists() else "# Results\n"
+    if begin in text and end in text:
+        head, rest = text.split(begin, 1)
+        new = head + block + rest.split(end, 1)[1]
     else:
-        old = path.read_text() if path.exists() else "# Results: the paper's comparison\n"
-        new = old.rstrip() + "\n\n" + block + "\n"
+        new = text.rstrip() + "\n\n" + block + "\n"
     atomic_write_text(path, new)
     return path
 

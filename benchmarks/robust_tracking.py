@@ -42,7 +42,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from experiments.io import atomic_write_text, write_json  # noqa: E402
+from benchmarks.paper_comparison import write_docs as _write_section  # noqa: E402
+from experiments.io import write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
 from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
@@ -127,20 +128,6 @@ def evals_plot(table: dict[str, dict[str, Any]], path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
-
-
-def write_docs(docs: Path, section: str) -> Path:
-    """Replace this benchmark's generated section of docs/results.md (append if missing)."""
-    path = docs / "results.md"
-    block = f"{BEGIN}\n{section}\n{END}"
-    text = path.read_text() if path.exists() else "# Results\n"
-    if BEGIN in text and END in text:
-        head, rest = text.split(BEGIN, 1)
-        new = head + block + rest.split(END, 1)[1]
-    else:
-        new = text.rstrip() + "\n\n" + block + "\n"
-    atomic_write_text(path, new)
-    return path
 
 
 def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str]) -> str:
@@ -252,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
                 for m, a in table.items()) + ".", "",
             "![tracked fraction against evaluations per frame](images/tracked_vs_evals.png)",
         ])  # fmt: skip
-        print(f"wrote {write_docs(args.docs, section)} and {img}")
+        print(f"wrote {_write_section(args.docs, section, BEGIN, END)} and {img}")
     return 1 if failed else 0
 
 

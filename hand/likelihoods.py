@@ -101,6 +101,7 @@ from scipy.ndimage import gaussian_filter
 
 from hand import _kernels
 from hand.state_space import StateSpace
+from smc.updates.base import check_partitions_in_range, validate_partitions
 
 __all__ = [
     "ProjectedStates",
@@ -1100,17 +1101,8 @@ class CombinedLikelihood:
         if parts is None:
             self.parts = None
         else:
-            groups = [list(g) for g in parts]
-            seen: set[int] = set()
-            for j, g in enumerate(groups):
-                for i, l in enumerate(g):
-                    if not (isinstance(l, int | np.integer) and 0 <= int(l) < n_links):
-                        raise ValueError(
-                            f"parts[{j}][{i}]={l!r} is not a link index in [0, {n_links})"
-                        )
-                    if int(l) in seen:
-                        raise ValueError(f"parts[{j}][{i}]: link {int(l)} is in two parts")
-                    seen.add(int(l))
+            groups = validate_partitions(parts, "parts")
+            check_partitions_in_range(groups, n_links, "parts")
             self.parts = [np.asarray(g, dtype=np.int64) for g in groups]
 
     @property

@@ -6,7 +6,9 @@ import numpy as np
 
 from hand._gaussian import Gaussian, as_covariance, check_covariance
 from hand.state_space import StateSpace
+from smc.dynamics import is_block_diagonal
 from smc.logmath import log_sum_exp
+from smc.updates.base import check_partitions_in_range, validate_partitions
 
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
@@ -34,16 +36,6 @@ class _StatePrior:
         if not float(tail_scale) >= 1.0:
             raise ValueError(f"tail_scale must be >= 1, got {tail_scale}")
         return float(tail_prob), float(tail_scale)
-
-
-def _block_diagonal(cov: np.ndarray, groups: list[list[int]]) -> bool:
-    """No covariance between dimensions of different groups (ungrouped ones count as one)."""
-    d = cov.shape[0]
-    label = np.full(d, -1)
-    for j, g in enumerate(groups):
-        label[np.asarray(g, dtype=np.int64)] = j
-    cross = label[:, None] != label[None, :]
-    return bool(np.all(cov[cross] == 0.0))
 
 
 class GaussianAXPrior(_StatePrior):
@@ -133,7 +125,7 @@ class GaussianAXPrior(_StatePrior):
         True when the noise covariance has no entries between different groups (the
         drift may mix the parent's coordinates; the groups' draws stay independent).
         """
-        return _block_diagonal(self.noise_cov, groups)
+        return is_block_diagonal(self.noise_cov, groups)
 
     def mean(self, states: np.ndarray) -> np.ndarray:
         """Conditional mean ``F x + c`` of the next state, ``(N, D)``."""
@@ -229,7 +221,11 @@ class ScaleMixturePrior(_StatePrior):
         self.tail_scale = float(tail_scale)
         self.reset_prob = float(reset_prob)
         groups = [] if reset_groups is None or self.reset_prob == 0.0 else reset_groups
-        self._groups = self._check_groups(groups, d)
+        self._groups = []
+        if groups:
+            valid = validate_partitions(groups, "reset_groups")
+            check_partitions_in_range(valid, d, "reset_groups")
+            self._groups = [np.asarray(g, dtype=np.int64) for g in valid]
         self._resets: list[tuple[np.ndarray, np.ndarray, Gaussian]] = []
         if self._groups:
             mean = np.atleast_2d(np.asarray(reset_mean, dtype=float))
@@ -263,22 +259,6 @@ class ScaleMixturePrior(_StatePrior):
         one of them (the per-dimension walk factorises over any grouping)."""
         sets = [set(int(c) for c in g) for g in groups]
         return all(any(set(g.tolist()) <= s for s in sets) for g in self._groups)
-
-    @staticmethod
-    def _check_groups(groups: list[list[int]], d: int) -> list[np.ndarray]:
-        seen: set[int] = set()
-        out = []
-        for j, g in enumerate(groups):
-            idx = list(g)
-            for i, c in enumerate(idx):
-                if not (isinstance(c, int | np.integer) and 0 <= int(c) < d):
-                    raise ValueError(f"reset_groups[{j}][{i}]={c!r} is not a column in [0, {d})")
-                if int(c) in seen:
-                    raise ValueError(f"reset_groups[{j}][{i}]: column {int(c)} is in two groups")
-                seen.add(int(c))
-            if idx:
-                out.append(np.asarray(idx, dtype=np.int64))
-        return out
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""

@@ -7,7 +7,26 @@ import numpy as np
 from smc._checks import as_matrix, check_states
 from smc.gaussian import GaussianKernel, as_covariance
 
-__all__ = ["LinearGaussianPrior"]
+__all__ = ["LinearGaussianPrior", "is_block_diagonal"]
+
+
+def is_block_diagonal(cov: object, groups: list[list[int]]) -> bool:
+    """Whether ``cov`` has no entries between dimensions of different groups.
+
+    Dimensions in no group count as one more group.
+
+    Examples
+    --------
+    >>> is_block_diagonal(np.diag([1.0, 2.0, 3.0]), [[0], [1, 2]])
+    True
+    >>> is_block_diagonal(np.ones((2, 2)), [[0], [1]])
+    False
+    """
+    c = np.asarray(cov, dtype=float)
+    label = np.full(c.shape[0], -1)
+    for j, g in enumerate(groups):
+        label[np.asarray(g, dtype=np.int64)] = j
+    return bool(np.all(c[label[:, None] != label[None, :]] == 0.0))
 
 
 class LinearGaussianPrior:
@@ -46,13 +65,8 @@ class LinearGaussianPrior:
 
     def factorises_over(self, groups: list[list[int]]) -> bool:
         """Whether ``x' | x`` factorises across ``groups``: ``Q`` block-diagonal over them
-        (``A`` may mix the parent's coordinates; ungrouped dimensions count as one group).
-        """
-        q = np.asarray(self.Q)
-        label = np.full(q.shape[0], -1)
-        for j, g in enumerate(groups):
-            label[np.asarray(g, dtype=np.int64)] = j
-        return bool(np.all(q[label[:, None] != label[None, :]] == 0.0))
+        (``A`` may mix the parent's coordinates)."""
+        return is_block_diagonal(self.Q, groups)
 
     def mean(self, states: np.ndarray) -> np.ndarray:
         """Predicted means ``A x`` of the children of ``states``.

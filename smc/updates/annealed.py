@@ -116,12 +116,7 @@ class AnnealedUpdate:
     ) -> None:
         """Require the standard weighting and partition indices in range.
 
-        Parameters
-        ----------
-        initial, prior, likelihood, proposal : object
-            The filter's plug-ins.
-        weighting : str
-            The filter's weighting scheme.
+        The arguments are those of :meth:`smc.updates.Update.check`.
 
         Raises
         ------

@@ -37,15 +37,7 @@ class ImportanceUpdate:
     def check(
         self, *, initial: Any, prior: Any, likelihood: Any, proposal: Any, weighting: str
     ) -> None:
-        """Nothing beyond the filter's own checks.
-
-        Parameters
-        ----------
-        initial, prior, likelihood, proposal : object
-            The filter's plug-ins.
-        weighting : str
-            The filter's weighting scheme.
-        """
+        """Nothing beyond the filter's own checks (see :meth:`smc.updates.Update.check`)."""
 
     def update(self, ctx: FrameContext) -> UpdateResult:
         """Propose, then weight by the likelihood (and ``p / q`` or ``f / g``).

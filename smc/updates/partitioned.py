@@ -113,12 +113,7 @@ class PartitionedUpdate:
     ) -> None:
         """Require the standard weighting, ``log_likelihood_parts`` and indices in range.
 
-        Parameters
-        ----------
-        initial, prior, likelihood, proposal : object
-            The filter's plug-ins.
-        weighting : str
-            The filter's weighting scheme.
+        The arguments are those of :meth:`smc.updates.Update.check`.
 
         Raises
         ------

@@ -122,12 +122,7 @@ class TemperedUpdate:
     ) -> None:
         """Require the standard weighting and ``prior.log_density_paired``.
 
-        Parameters
-        ----------
-        initial, prior, likelihood, proposal : object
-            The filter's plug-ins.
-        weighting : str
-            The filter's weighting scheme.
+        The arguments are those of :meth:`smc.updates.Update.check`.
 
         Raises
         ------
