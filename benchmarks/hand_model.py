@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hand.hand_model import cardboard_hand
-from hand.kinematics import ArticulatedModel
-from hand.render import render_labels, render_labels_reference, silhouette_area
+from hand.model.cardboard import cardboard_hand
+from hand.model.kinematics import ArticulatedModel
+from hand.model.render import render_labels, render_labels_reference, silhouette_area
 
 SHAPE = (240, 320)
 BLOCK = 1000

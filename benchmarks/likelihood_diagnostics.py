@@ -52,14 +52,14 @@ import numpy as np  # noqa: E402
 from experiments.loading import load_config, select_methods  # noqa: E402
 from experiments.runner import _cached_sequence, run_single  # noqa: E402
 from experiments.sequences import build_object  # noqa: E402
-from hand.fixtures import list_fixture_trajectories  # noqa: E402
-from hand.joints import clip_to_limits  # noqa: E402
-from hand.likelihoods import (  # noqa: E402
+from hand.model.joints import clip_to_limits  # noqa: E402
+from hand.motion.fixtures import list_fixture_trajectories  # noqa: E402
+from hand.tracking.likelihoods import (  # noqa: E402
     CombinedLikelihood,
     EdgeLikelihood,
     SilhouetteLikelihood,
 )
-from hand.state_space import StateSpace  # noqa: E402
+from hand.tracking.state_space import StateSpace  # noqa: E402
 
 #: name -> (EdgeLikelihood kwargs, SilhouetteLikelihood kwargs)
 SETTINGS: dict[str, tuple[dict, dict]] = {

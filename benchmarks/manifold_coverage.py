@@ -38,10 +38,10 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from experiments.shared_data import shared_data_dir  # noqa: E402
-from hand import manifolds  # noqa: E402
-from hand.glove import load_split  # noqa: E402
-from hand.joints import N_JOINTS  # noqa: E402
-from hand.motion_model import DEFAULT_SETTINGS, NaturalMotionModel, fit_pca, learn  # noqa: E402
+from hand.model.joints import N_JOINTS  # noqa: E402
+from hand.motion import manifolds  # noqa: E402
+from hand.motion.glove import load_split  # noqa: E402
+from hand.motion.natural_motion import DEFAULT_SETTINGS, NaturalMotionModel, fit_pca, learn  # noqa: E402
 
 M_VALUES = (8, 16, 28, 64)
 METHODS = ("kmeans", "finger_state")

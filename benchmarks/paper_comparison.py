@@ -55,14 +55,14 @@ BEGIN, END = "<!-- BEGIN GENERATED: benchmarks/paper_comparison.py -->", "<!-- E
 
 def sequences(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     """Trajectory CSVs to track and a note on where they came from."""
-    from hand.fixtures import list_fixture_trajectories
+    from hand.motion.fixtures import list_fixture_trajectories
 
     shipped = [f"package://hand/data/trajectories/{n}.csv" for n in list_fixture_trajectories()]
     if args.quick:
         return shipped[:1], "one shipped test-subject excerpt (quick run)"
     shared = args.shared or str(shared_data_dir())
     try:
-        from hand.glove import export_test_trajectories
+        from hand.motion.glove import export_test_trajectories
 
         out = work / "trajectories"
         paths = sorted(out.glob("s*.csv")) or export_test_trajectories(out, shared)

@@ -61,12 +61,12 @@ END = "<!-- END GENERATED: benchmarks/robust_tracking.py -->"
 
 def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     """Trajectory CSVs to track and a note on where they came from."""
-    from hand.fixtures import list_fixture_trajectories
+    from hand.motion.fixtures import list_fixture_trajectories
 
     shipped = [f"package://hand/data/trajectories/{n}.csv" for n in list_fixture_trajectories()]
     if args.quick:
         return shipped[:1], "one shipped test-subject excerpt (quick run)"
-    from hand.glove import export_test_trajectories
+    from hand.motion.glove import export_test_trajectories
 
     out = work / "trajectories"
     if not sorted(out.glob("s*.csv")):

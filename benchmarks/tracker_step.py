@@ -22,7 +22,7 @@ and ``reference_s_per_hypothesis``.
 Before / after the compiled kernels (issue 14)
 ----------------------------------------------
 2 shared cores, one BLAS thread, numpy 2.4, numba 0.68. "Before" is the numpy
-implementation of commit 4737929 (``hand/likelihoods.py``, ``hand/kinematics.py``), timed
+implementation of commit 4737929 (``hand/tracking/likelihoods.py``, ``hand/model/kinematics.py``), timed
 in the same process as "after", alternating call by call (fastest of 7-15 calls, each on a
 fresh observation, so the per-frame work is included):
 
@@ -43,7 +43,7 @@ command gave 77 / 7.6 / 3.5 / 1.2 steps/s.)
 Profile of one likelihood call at N = 3000 (cProfile, 5 calls, ms per call):
 
 ==========================================  ======  ==========================  =====
-before (numpy)                              ms      after (hand._kernels)       ms
+before (numpy)                              ms      after (hand.tracking._kernels)       ms
 ==========================================  ======  ==========================  =====
 coverage (``covered`` + list comps,         79      ``covered_kernel``          15
 ``_fraction_range``, clips, pairs)
@@ -77,16 +77,16 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import smc  # noqa: E402
-from hand.fixtures import DEMO_FIXTURE, load_fixture_trajectory  # noqa: E402
-from hand.hand_model import cardboard_hand  # noqa: E402
-from hand.kinematics import ArticulatedModel  # noqa: E402
-from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood  # noqa: E402
-from hand.motion_model import NaturalMotionModel  # noqa: E402
-from hand.observation import ObservationPipeline  # noqa: E402
-from hand.priors import GaussianAXPrior  # noqa: E402
-from hand.proposals import ManifoldProposal  # noqa: E402
-from hand.state_space import StateSpace  # noqa: E402
-from hand.synthetic import SyntheticRenderer  # noqa: E402
+from hand.model.cardboard import cardboard_hand  # noqa: E402
+from hand.model.kinematics import ArticulatedModel  # noqa: E402
+from hand.model.observation import ObservationPipeline  # noqa: E402
+from hand.model.synthetic import SyntheticRenderer  # noqa: E402
+from hand.motion.fixtures import DEMO_FIXTURE, load_fixture_trajectory  # noqa: E402
+from hand.motion.natural_motion import NaturalMotionModel  # noqa: E402
+from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood  # noqa: E402
+from hand.tracking.priors import GaussianAXPrior  # noqa: E402
+from hand.tracking.proposals import ManifoldProposal  # noqa: E402
+from hand.tracking.state_space import StateSpace  # noqa: E402
 
 POSE = np.array([160.0, 125.0])
 

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 
 from experiments.shared_data import shared_data_dir
-from hand.hand_model import cardboard_hand, named_pose
-from hand.kinematics import ArticulatedModel
-from hand.observation import ObservationPipeline
-from hand.overlay import draw_projection, save_png
-from hand.spec import load_spec
-from hand.synthetic import SyntheticRenderer
+from hand.model.cardboard import cardboard_hand, named_pose
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import ObservationPipeline
+from hand.model.overlay import draw_projection, save_png
+from hand.model.spec import load_spec
+from hand.model.synthetic import SyntheticRenderer
 
 OUT = Path(__file__).with_name("images")
 POSE = np.array([150.0, 122.0])
@@ -77,12 +77,12 @@ def main(argv: list[str] | None = None) -> None:
 
 # ---------------------------------------------------------------- thumb calibration
 def load_trials(subjects, calibrate: bool):
-    """The cleaned 30 Hz repetitions as :func:`hand.glove.load_r2g` gives them, with the thumb
+    """The cleaned 30 Hz repetitions as :func:`hand.motion.glove.load_r2g` gives them, with the thumb
     calibration (``calibrate=True``: exactly ``load_r2g``) or with the sign-and-units
     conversion alone (the mapping before the calibration)."""
-    from hand.glove import glove_to_joint_angles, load_r2g_raw
-    from hand.glove_cleaning import clean_trajectory
-    from hand.trajectory import JointTrajectory
+    from hand.motion.glove import glove_to_joint_angles, load_r2g_raw
+    from hand.motion.glove_cleaning import clean_trajectory
+    from hand.motion.trajectory import JointTrajectory
 
     out = []
     for raw in load_r2g_raw(SHARED, subjects):
@@ -103,8 +103,8 @@ def thumb_region(theta: np.ndarray, hand_length: float = 160.0) -> dict[str, np.
     (the palm patch's base); ``ulnar``: past the palm's ulnar border (its little-finger
     side), i.e. across the whole palm and beyond the little finger.
     """
-    from hand.hand_model import BREADTH_RATIO, cardboard_hand
-    from hand.kinematics import ArticulatedModel
+    from hand.model.cardboard import BREADTH_RATIO, cardboard_hand
+    from hand.model.kinematics import ArticulatedModel
 
     model = ArticulatedModel(cardboard_hand(hand_length))
     proj = model.project(np.asarray(theta, dtype=float), np.zeros(2), clip=True)
@@ -134,9 +134,9 @@ def _summary(theta: np.ndarray) -> dict[str, float]:
 
 
 def _hand_tiles(theta: np.ndarray, titles: list[str], axes, hand_length: float = 90.0) -> None:
-    from hand.hand_model import cardboard_hand
-    from hand.kinematics import ArticulatedModel
-    from hand.overlay import draw_projection
+    from hand.model.cardboard import cardboard_hand
+    from hand.model.kinematics import ArticulatedModel
+    from hand.model.overlay import draw_projection
 
     model = ArticulatedModel(cardboard_hand(hand_length))
     # a fixed window: the whole open hand plus room for a thumb that leaves it
@@ -182,8 +182,8 @@ def _tips_figure(before: np.ndarray, after: np.ndarray, stats: dict, path: Path)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hand.hand_model import BREADTH_RATIO, cardboard_hand, named_pose
-    from hand.kinematics import ArticulatedModel
+    from hand.model.cardboard import BREADTH_RATIO, cardboard_hand, named_pose
+    from hand.model.kinematics import ArticulatedModel
 
     hl = 160.0
     hb = BREADTH_RATIO * hl
@@ -220,9 +220,9 @@ def _tips_figure(before: np.ndarray, after: np.ndarray, stats: dict, path: Path)
 
 def thumb_calibration() -> dict:
     """Before / after figures of the thumb calibration and the numbers on docs/hand_model.md."""
-    from hand.fixtures import DEMO_FIXTURE, load_fixture_trajectory
-    from hand.glove import TEST_SUBJECTS, TRAIN_SUBJECTS
-    from hand.motion_model import DEFAULT_SETTINGS, NaturalMotionModel, learn
+    from hand.motion.fixtures import DEMO_FIXTURE, load_fixture_trajectory
+    from hand.motion.glove import TEST_SUBJECTS, TRAIN_SUBJECTS
+    from hand.motion.natural_motion import DEFAULT_SETTINGS, NaturalMotionModel, learn
 
     stats: dict = {}
     theta: dict = {}

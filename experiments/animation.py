@@ -67,7 +67,7 @@ def overlay_frames(
     model: Any, images: np.ndarray, joint_angles: np.ndarray, poses: np.ndarray
 ) -> list[np.ndarray]:
     """``images[t]`` with the model at ``joint_angles[t]``, ``poses[t]`` drawn over it."""
-    from hand.overlay import draw_projection
+    from hand.model.overlay import draw_projection
 
     images = np.asarray(images)
     proj = model.project(np.asarray(joint_angles, dtype=float), np.asarray(poses, dtype=float))
@@ -82,7 +82,7 @@ def _outline(out: np.ndarray, proj: Any, t: int, width: int = 2) -> None:
     """Draw the patches' outlines of pose ``t`` (front green, back red) into ``out``."""
     from skimage import draw
 
-    from hand.overlay import BACK_COLOUR, FRONT_COLOUR
+    from hand.model.overlay import BACK_COLOUR, FRONT_COLOUR
 
     shape = out.shape[:2]
     for link in np.argsort(proj.depth[t], kind="stable"):
@@ -140,7 +140,7 @@ def comparison_frames(
 
 def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 10.0) -> Path:
     """Write ``frames`` as a looping GIF, atomically; returns the path."""
-    from hand.overlay import save_gif
+    from hand.model.overlay import save_gif
 
     path = Path(path)
     with atomic_path(path) as tmp:  # the temporary file keeps the .gif suffix

@@ -272,7 +272,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from hand.glove import export_test_trajectories
+    from hand.motion.glove import export_test_trajectories
 
     paths = export_test_trajectories(args.out, args.data, rate_hz=args.rate)
     print(f"wrote {len(paths)} trajectories to {args.out}")
@@ -298,7 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     glove file) are printed as one readable message with exit status 2, without a traceback.
     """
     from experiments.errors import ExperimentError
-    from hand.trajectory import GloveDataError
+    from hand.motion.trajectory import GloveDataError
 
     parser = build_parser()
     args = parser.parse_args(argv)

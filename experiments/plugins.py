@@ -3,22 +3,22 @@
 Each built-in is a thin factory around a class of :mod:`smc` or :mod:`hand`: it turns the
 file's readable parameters (sigmas in degrees and pixels) into the matrices the class takes,
 for whichever state space the method uses. Sigmas given "in joint degrees" are pushed into a
-configuration space with :meth:`hand.state_space.StateSpace.joint_covariance_to_articulation`
+configuration space with :meth:`hand.tracking.state_space.StateSpace.joint_covariance_to_articulation`
 (for orthonormal PCA axes, ``s^2 I_20 -> s^2 I_k``).
 
 =========== ================ ==============================================================
 role        name             builds
 =========== ================ ==============================================================
 initial     around_start     Gaussian around the first frame's state (truth or given pose)
-prior       gaussian_ax      :class:`hand.priors.GaussianAXPrior` (random walk, A = I)
+prior       gaussian_ax      :class:`hand.tracking.priors.GaussianAXPrior` (random walk, A = I)
 prior       random_search    a Gaussian around the previous estimate, independent of the
                              parent (the paper's random-search baseline as dynamics: with
                              the bootstrap proposal its weights are the likelihood alone)
 proposal    bootstrap        :class:`smc.BootstrapProposal` (propose from the prior)
-proposal    manifold         :class:`hand.proposals.ManifoldProposal` (the paper's sampler)
-proposal    random_search    :class:`hand.proposals.RandomSearchProposal`
-likelihood  edge             :class:`hand.likelihoods.EdgeLikelihood`
-likelihood  silhouette       :class:`hand.likelihoods.SilhouetteLikelihood`
+proposal    manifold         :class:`hand.tracking.proposals.ManifoldProposal` (the paper's sampler)
+proposal    random_search    :class:`hand.tracking.proposals.RandomSearchProposal`
+likelihood  edge             :class:`hand.tracking.likelihoods.EdgeLikelihood`
+likelihood  silhouette       :class:`hand.tracking.likelihoods.SilhouetteLikelihood`
 likelihood  edge_silhouette  their weighted product (a sum in log space)
 resampler   multinomial, stratified, systematic, residual (:mod:`smc`)
 =========== ================ ==============================================================
@@ -124,7 +124,7 @@ class RandomSearchPrior:
     ``c`` is the previous estimate (set by the runner through :meth:`set_center`; the
     parents' mean otherwise) and the same for every parent. Paired with the bootstrap
     proposal, ``p / q = 1`` and each hypothesis is weighted by its likelihood alone, as in
-    the paper's baseline. Wraps :class:`hand.proposals.RandomSearchProposal`.
+    the paper's baseline. Wraps :class:`hand.tracking.proposals.RandomSearchProposal`.
 
     Parameters
     ----------
@@ -179,7 +179,7 @@ def _gaussian_ax(
     ``sigma_deg`` is the per-joint spread in degrees; ``articulation_sigma`` (state units, one
     per articulation column) replaces it when given.
     """
-    from hand.priors import GaussianAXPrior
+    from hand.tracking.priors import GaussianAXPrior
 
     if articulation_sigma is not None:
         cov = np.diag(np.asarray(articulation_sigma, dtype=float) ** 2)
@@ -207,7 +207,7 @@ def _manifold(
     ``Sigma_1`` from ``sigma_deg``; a ``defensive_fraction`` of random-walk children with
     ``defensive_sigma_deg`` (default ``sigma_deg``).
     """
-    from hand.proposals import ManifoldProposal
+    from hand.tracking.proposals import ManifoldProposal
 
     cov = articulation_cov(state_space, sigma_deg)
     dcov = (
@@ -233,7 +233,7 @@ def _random_search_proposal(
     sigma_log_scale: float = 0.01,
 ) -> Any:
     """Hypotheses from N(previous estimate, joint_sigma^2 per joint) (the paper's baseline)."""
-    from hand.proposals import RandomSearchProposal
+    from hand.tracking.proposals import RandomSearchProposal
 
     ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
     return RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
@@ -241,7 +241,7 @@ def _random_search_proposal(
 
 def _branch_groups(model: Any, state_space: Any) -> tuple[list[list[int]], list[list[int]]]:
     """State-column groups and joint-index groups of the model's branches (joint space)."""
-    from hand.partitions import branch_partitions
+    from hand.tracking.partitions import branch_partitions
 
     parts = branch_partitions(model, state_space)
     p = state_space.pose_dim
@@ -264,7 +264,7 @@ def _heavy_tailed(
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
 ) -> Any:
-    """Heavy-tailed random walk (:class:`hand.priors.ScaleMixturePrior`).
+    """Heavy-tailed random walk (:class:`hand.tracking.priors.ScaleMixturePrior`).
 
     Each dimension moves by ``sigma`` with probability ``1 - tail_prob`` and by
     ``tail_scale * sigma`` otherwise (``sigma_deg`` per joint, pushed into configuration
@@ -277,11 +277,11 @@ def _heavy_tailed(
 
     ``off_subspace_sigma_deg`` (joint space): the step is ``sigma_deg`` along the learned
     configuration axes and this (smaller) value off them, a full covariance, with one burst
-    scale for the whole state (:class:`hand.priors.GaussianScaleMixturePrior`; not for the
+    scale for the whole state (:class:`hand.tracking.priors.GaussianScaleMixturePrior`; not for the
     partitioned update, no resets).
     """
-    from hand.natural_prior import ppca_covariance
-    from hand.priors import GaussianScaleMixturePrior, ScaleMixturePrior
+    from hand.tracking.natural_prior import ppca_covariance
+    from hand.tracking.priors import GaussianScaleMixturePrior, ScaleMixturePrior
 
     p = state_space.pose_dim
     sig = np.empty(state_space.dim)
@@ -424,7 +424,7 @@ def _bootstrap() -> Any:
 def _likelihood_params() -> tuple[type, type]:
     """Strict parameter models of the edge and silhouette terms, from their signatures."""
     from experiments.registry import _params_model_from_signature
-    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
+    from hand.tracking.likelihoods import EdgeLikelihood, SilhouetteLikelihood
 
     edge, _ = _params_model_from_signature(EdgeLikelihood, "EdgeParams")
     sil, _ = _params_model_from_signature(SilhouetteLikelihood, "SilhouetteParams")
@@ -452,7 +452,7 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
             0.0,
             ge=0,
             description="weight of the natural-motion model as a soft prior over joint "
-            "angles (hand.natural_prior; 0: off)",
+            "angles (hand.tracking.natural_prior; 0: off)",
         )
 
     def edge_silhouette(
@@ -467,8 +467,12 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
         natural_prior: float,
     ) -> Any:
         """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space)."""
-        from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
-        from hand.natural_prior import NaturalPosePrior, ppca_covariance
+        from hand.tracking.likelihoods import (
+            CombinedLikelihood,
+            EdgeLikelihood,
+            SilhouetteLikelihood,
+        )
+        from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())
         s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
@@ -490,7 +494,7 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
 
 
 def _joint_twin(state_space: Any) -> Any:
-    from hand.state_space import StateSpace
+    from hand.tracking.state_space import StateSpace
 
     return StateSpace.joint_space(state_space.joint_names, pose=state_space.pose)
 
@@ -518,7 +522,7 @@ def register_builtins(registry: Any) -> None:
     add("proposal", "bootstrap", _bootstrap)
     add("proposal", "manifold", _manifold)
     add("proposal", "random_search", _random_search_proposal)
-    from hand.likelihoods import EdgeLikelihood, SilhouetteLikelihood
+    from hand.tracking.likelihoods import EdgeLikelihood, SilhouetteLikelihood
 
     add("likelihood", "edge", EdgeLikelihood)
     add("likelihood", "silhouette", SilhouetteLikelihood)

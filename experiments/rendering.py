@@ -1,4 +1,4 @@
-"""Render joint-angle trajectories to camera frames with :mod:`hand.synthetic`."""
+"""Render joint-angle trajectories to camera frames with :mod:`hand.model.synthetic`."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def render_sequence(
     The background (``render.clutter`` shapes), the proportion mismatch and the sensor noise
     are drawn from ``render.seed`` alone, so a sequence is the same in every run.
     """
-    from hand.synthetic import SyntheticRenderer, clutter_background
+    from hand.model.synthetic import SyntheticRenderer, clutter_background
 
     scene_rng, noise_rng = render_rngs(render.seed)
     shape = (render.height, render.width)

@@ -195,7 +195,7 @@ def load_motion_model(config: ExperimentConfig) -> Any:
     mm = config.motion_model
     key = mm.source + ":" + str(mm.path)
     if key not in _MOTION:
-        from hand.motion_model import NaturalMotionModel
+        from hand.motion.natural_motion import NaturalMotionModel
 
         if mm.source == "shipped":
             _MOTION[key] = NaturalMotionModel.default()
@@ -207,8 +207,8 @@ def load_motion_model(config: ExperimentConfig) -> Any:
 
 
 def build_state_space(method: MethodConfig, joint_names: tuple[str, ...], motion: Any) -> Any:
-    """The method's :class:`hand.state_space.StateSpace` (``motion`` used in config space)."""
-    from hand.state_space import StateSpace
+    """The method's :class:`hand.tracking.state_space.StateSpace` (``motion`` used in config space)."""
+    from hand.tracking.state_space import StateSpace
 
     if method.state_space == "joint":
         return StateSpace.joint_space(joint_names, pose=method.pose)

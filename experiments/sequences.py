@@ -3,13 +3,13 @@
 ``sequence.source``:
 
 ``synthetic``
-    the natural-motion generator (:func:`hand.motion_synthetic.generate_natural_motion`,
+    the natural-motion generator (:func:`hand.motion.synthetic.generate_natural_motion`,
     parameters in ``sequence.generator``) with ``sequence.seed`` produces ``n_frames`` of
     joint angles, rendered as below.
 ``trajectory``
     ``sequence.path`` is a CSV whose header is the object's joint names (the 20 hand joints,
     in any column order), degrees, one row per frame. The frames are rendered by
-    :mod:`hand.synthetic` with a global translation that drifts as a bounded random walk
+    :mod:`hand.model.synthetic` with a global translation that drifts as a bounded random walk
     (``render.drift_px`` per frame, within ``render.max_offset_px`` of ``render.start``),
     background clutter and sensor noise.
 ``frames``
@@ -18,7 +18,7 @@
     true joint angles (a trajectory CSV) for the metrics.
 
 Whatever the source, the tracker only sees what the observation pipeline
-(:class:`hand.observation.ObservationPipeline`) extracts from the images.
+(:class:`hand.model.observation.ObservationPipeline`) extracts from the images.
 """
 
 from __future__ import annotations
@@ -105,21 +105,21 @@ class Sequence:
 
 
 def build_object(obj: ObjectConfig) -> tuple[Any, Any, float]:
-    """The object's spec, its :class:`hand.kinematics.ArticulatedModel` and its length (px).
+    """The object's spec, its :class:`hand.model.kinematics.ArticulatedModel` and its length (px).
 
     The length is the hand length HL for the hand; for another spec, the largest distance
     from the model origin to an end effector's tip at zero joint angles (the loss threshold
     of the metrics is a fraction of it).
     """
-    from hand.kinematics import ArticulatedModel
+    from hand.model.kinematics import ArticulatedModel
 
     if obj.kind == "hand":
-        from hand.hand_model import cardboard_hand
+        from hand.model.cardboard import cardboard_hand
 
         spec = cardboard_hand(hand_length=obj.hand_length, hand_breadth=obj.hand_breadth)
         model = ArticulatedModel(spec)
         return spec, model, float(obj.hand_length)
-    from hand.spec import load_spec
+    from hand.model.spec import load_spec
 
     spec = load_spec(resolve_package_path(str(obj.path)))
     model = ArticulatedModel(spec)
@@ -357,7 +357,7 @@ def _initial_angles(seq: SequenceConfig, joint_names: tuple[str, ...]) -> np.nda
 
 
 def _synthetic_angles(config: ExperimentConfig, joint_names: tuple[str, ...]) -> np.ndarray:
-    from hand.motion_synthetic import generate_natural_motion
+    from hand.motion.synthetic import generate_natural_motion
 
     seq = config.sequence
     if config.object.kind != "hand":
@@ -465,7 +465,7 @@ def frames_without_hand(observations: list[Any], segmentation: str | None = None
     Parameters
     ----------
     observations
-        The frames' :class:`hand.observation.Observation` objects.
+        The frames' :class:`hand.model.observation.Observation` objects.
     segmentation
         The pipeline's segmentation method.
 
@@ -505,7 +505,7 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
         For unreadable or malformed inputs (the message names the file and field).
     """
     from experiments.rendering import render_sequence
-    from hand.observation import ObservationPipeline
+    from hand.model.observation import ObservationPipeline
 
     seq = config.sequence
     spec, model, _ = build_object(config.object)

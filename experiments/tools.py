@@ -26,9 +26,9 @@ def learn_model(
 ) -> Any:
     """Learn the natural-motion model from the glove recordings and save it to ``out``.
 
-    With no option given this is :func:`hand.motion_model.rebuild_default`, which reproduces
+    With no option given this is :func:`hand.motion.natural_motion.rebuild_default`, which reproduces
     the shipped model file exactly; any option re-learns from the training subjects with the
-    shipped settings changed accordingly (:func:`hand.motion_model.learn`).
+    shipped settings changed accordingly (:func:`hand.motion.natural_motion.learn`).
 
     Parameters
     ----------
@@ -43,7 +43,7 @@ def learn_model(
     -------
     hand.NaturalMotionModel
     """
-    from hand import motion_model as mm
+    from hand.motion import natural_motion as mm
 
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     options = {
@@ -56,7 +56,7 @@ def learn_model(
     }
     if all(v is None for v in options.values()):
         return mm.rebuild_default(data, out)
-    from hand.glove import load_r2g
+    from hand.motion.glove import load_r2g
 
     s = dict(mm.DEFAULT_SETTINGS)
     trajectories, report = load_r2g(

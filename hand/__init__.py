@@ -1,42 +1,41 @@
 """hand: articulated cardboard models, the natural-motion model and the hand plug-ins.
 
-The package has three layers, each usable on its own:
+The package has three sub-packages, one role each; every public name is importable from
+``hand`` itself:
 
-- the generic articulated model (:mod:`hand.spec`, :mod:`hand.kinematics`,
-  :mod:`hand.render`, :mod:`hand.synthetic`, :mod:`hand.observation`, :mod:`hand.overlay`)
-  with the 20-DOF cardboard hand (:mod:`hand.hand_model`) as one instance;
-- the natural-motion model learned from glove data (:mod:`hand.glove`,
-  :mod:`hand.motion_model`, :mod:`hand.bases`, :mod:`hand.manifolds`);
-- the tracker plug-ins implementing the :mod:`smc` interfaces (:mod:`hand.state_space`,
-  :mod:`hand.priors`, :mod:`hand.proposals`, :mod:`hand.likelihoods`).
+- :mod:`hand.model`: the articulated model (spec, kinematics, the 20-DOF cardboard hand,
+  rendering, synthetic frames, the observation pipeline, overlays);
+- :mod:`hand.motion`: natural motion learned from glove data (glove loaders and cleaning,
+  trajectories, the PCA configuration space, bases, manifolds, synthetic motion, fixtures);
+- :mod:`hand.tracking`: the plug-ins implementing the :mod:`smc` interfaces (state space,
+  priors, proposals, likelihoods, partitions).
 """
 
-from hand.fixtures import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
-from hand.glove import TEST_SUBJECTS, TRAIN_SUBJECTS, export_test_trajectories
-from hand.glove_cleaning import CleaningReport
-from hand.hand_model import (
+from hand.model.cardboard import (
     HAND_POSES,
     apply_dip_coupling,
     cardboard_hand,
     dip_coupling_residual,
     named_pose,
 )
-from hand.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, N_JOINTS, clip_to_limits
-from hand.kinematics import ArticulatedModel, Projection
-from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
-from hand.motion_model import NaturalMotionModel
-from hand.motion_synthetic import generate_natural_motion
-from hand.natural_prior import NaturalPosePrior, ppca_covariance
-from hand.observation import Observation, ObservationPipeline
-from hand.overlay import draw_projection, save_gif, save_png
-from hand.partitions import Partitions, branch_partitions
-from hand.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
-from hand.proposals import ManifoldProposal, RandomSearchProposal
-from hand.render import render_labels, render_silhouettes, silhouette_area
-from hand.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
-from hand.state_space import StateSpace
-from hand.synthetic import SyntheticFrame, SyntheticRenderer, SyntheticSequence, clutter_background
-from hand.trajectory import (
+from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, N_JOINTS, clip_to_limits
+from hand.model.kinematics import ArticulatedModel, Projection
+from hand.model.observation import Observation, ObservationPipeline
+from hand.model.overlay import draw_projection, save_gif, save_png
+from hand.model.render import render_labels, render_silhouettes, silhouette_area
+from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
+from hand.model.synthetic import (
+    SyntheticFrame,
+    SyntheticRenderer,
+    SyntheticSequence,
+    clutter_background,
+)
+from hand.motion.fixtures import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
+from hand.motion.glove import TEST_SUBJECTS, TRAIN_SUBJECTS, export_test_trajectories
+from hand.motion.glove_cleaning import CleaningReport
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.motion.synthetic import generate_natural_motion
+from hand.motion.trajectory import (
     CsvFormat,
     GloveDataError,
     JointTrajectory,
@@ -44,6 +43,12 @@ from hand.trajectory import (
     read_trajectory_csv,
     write_trajectory_csv,
 )
+from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
+from hand.tracking.partitions import Partitions, branch_partitions
+from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
+from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
+from hand.tracking.state_space import StateSpace
 
 __all__ = [
     "FINGERS", "JOINT_LIMITS", "JOINT_NAMES", "N_JOINTS", "clip_to_limits",

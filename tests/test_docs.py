@@ -267,7 +267,7 @@ def _validate_yaml(text: str, where: str) -> None:
     data = yaml.safe_load(text)
     assert isinstance(data, dict), f"{where}: a YAML block must be a mapping"
     if "links" in data:  # an articulated-object spec
-        from hand.spec import ArticulatedSpec
+        from hand.model.spec import ArticulatedSpec
 
         ArticulatedSpec.from_yaml(text, source=where)
     elif set(data) <= set(ExperimentConfig.model_fields):

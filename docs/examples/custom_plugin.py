@@ -26,7 +26,7 @@ os.chdir(WORK)
 from my_plugins import StudentTProposal
 
 import smc
-from hand.state_space import StateSpace
+from hand.tracking.state_space import StateSpace
 
 # 1. Check the proposal where the answer is known: a linear-Gaussian model, the Kalman filter.
 initial = smc.GaussianInitial(np.zeros(2), np.eye(2))

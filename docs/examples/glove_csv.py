@@ -22,9 +22,9 @@ WORK = Path("tutorial-output") / Path(__file__).stem
 WORK.mkdir(parents=True, exist_ok=True)
 os.chdir(WORK)
 
-from hand.joints import JOINT_NAMES
-from hand.motion_model import NaturalMotionModel
-from hand.motion_synthetic import generate_natural_motion
+from hand.model.joints import JOINT_NAMES
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.motion.synthetic import generate_natural_motion
 
 # --8<-- [start:write]
 # 1. Three recordings in the glove's own format (stand-ins for your files).
@@ -45,9 +45,9 @@ print(open(paths[0]).readline()[:80], "...")
 # --8<-- [end:write]
 
 # --8<-- [start:learn]
-from hand.glove_cleaning import clean_trajectory
-from hand.motion_model import learn
-from hand.trajectory import CsvFormat, load_csv_trajectory
+from hand.motion.glove_cleaning import clean_trajectory
+from hand.motion.natural_motion import learn
+from hand.motion.trajectory import CsvFormat, load_csv_trajectory
 
 # 2. Declare the file format once: column names, units, signs, the time column.
 fmt = CsvFormat(

@@ -26,7 +26,7 @@ class StudentTProposal:
     Parameters
     ----------
     state_space
-        Injected by the runner (a :class:`hand.state_space.StateSpace`): the first
+        Injected by the runner (a :class:`hand.tracking.state_space.StateSpace`): the first
         ``state_space.pose_dim`` columns are the global pose (pixels), the rest the
         articulation (degrees, or configuration units).
     df

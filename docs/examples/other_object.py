@@ -24,14 +24,14 @@ os.chdir(WORK)
 
 # --8<-- [start:library]
 import smc
-from hand.kinematics import ArticulatedModel
-from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
-from hand.observation import ObservationPipeline
-from hand.overlay import overlay_sequence, save_gif
-from hand.priors import GaussianAXPrior
-from hand.spec import load_spec
-from hand.state_space import StateSpace
-from hand.synthetic import SyntheticRenderer, clutter_background
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import ObservationPipeline
+from hand.model.overlay import overlay_sequence, save_gif
+from hand.model.spec import load_spec
+from hand.model.synthetic import SyntheticRenderer, clutter_background
+from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.priors import GaussianAXPrior
+from hand.tracking.state_space import StateSpace
 
 spec = load_spec("figure2d")  # a shipped spec by name, or any YAML file path
 model = ArticulatedModel(spec)

@@ -25,16 +25,16 @@ os.chdir(WORK)
 
 # --8<-- [start:library]
 import smc
-from hand.fixtures import load_fixture_trajectory
-from hand.hand_model import cardboard_hand
-from hand.kinematics import ArticulatedModel
-from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
-from hand.motion_model import NaturalMotionModel
-from hand.observation import ObservationPipeline
-from hand.priors import GaussianAXPrior
-from hand.proposals import ManifoldProposal
-from hand.state_space import StateSpace
-from hand.synthetic import SyntheticRenderer, clutter_background
+from hand.model.cardboard import cardboard_hand
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import ObservationPipeline
+from hand.model.synthetic import SyntheticRenderer, clutter_background
+from hand.motion.fixtures import load_fixture_trajectory
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.priors import GaussianAXPrior
+from hand.tracking.proposals import ManifoldProposal
+from hand.tracking.state_space import StateSpace
 
 # One sequence: real recorded finger motion, rendered over clutter with sensor noise.
 rng = np.random.default_rng(0)

@@ -1,11 +1,11 @@
 # Tracking that holds on real motion (issue 10): the paper's five methods as faithful
 # baselines, and trackers built on three changes, each measured in docs/results.md:
 #   * the natural-motion model as a *soft* prior over the joint angles (natural_prior: the
-#     probabilistic-PCA Gaussian of the shipped model, hand/natural_prior.py): it guides the
+#     probabilistic-PCA Gaussian of the shipped model, hand/tracking/natural_prior.py): it guides the
 #     search without confining it to the learned subspace, and resolves the cardboard
 #     model's ambiguities (a finger folded back past 90 degrees projects much like a slightly
 #     bent one) in favour of natural hands;
-#   * heavy-tailed dynamics (prior: heavy_tailed, hand.priors.ScaleMixturePrior): each joint
+#   * heavy-tailed dynamics (prior: heavy_tailed, hand.tracking.priors.ScaleMixturePrior): each joint
 #     moves ~3 degrees a frame, and one in ten jumps ~12 (real motion is fast in bursts:
 #     95th percentile 3.4 degrees, maximum 26);
 #   * how particles meet the observation (update: smc.TemperedUpdate, PartitionedUpdate,

@@ -5,8 +5,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from hand.hand_model import named_pose
-from hand.joints import JOINT_NAMES
+from hand.model.cardboard import named_pose
+from hand.model.joints import JOINT_NAMES
 
 
 def write_trajectory(path, n_frames=5, columns=JOINT_NAMES):

@@ -8,7 +8,7 @@ import pytest
 from experiments.cli import main
 from experiments.io import parse_csv
 from experiments.metrics import SUMMARY_KEYS
-from hand.joints import JOINT_NAMES
+from hand.model.joints import JOINT_NAMES
 
 from .conftest import write_trajectory
 

@@ -6,8 +6,8 @@ import numpy as np
 from experiments.cli import main
 from experiments.io import parse_csv
 from experiments.sequences import NO_HAND_FRACTION, frames_without_hand
-from hand.joints import JOINT_NAMES
-from hand.observation import Observation
+from hand.model.joints import JOINT_NAMES
+from hand.model.observation import Observation
 
 
 def _obs(n_on, shape=(100, 100)):

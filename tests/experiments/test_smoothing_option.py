@@ -11,7 +11,7 @@ from experiments.loading import config_hash, load_config
 from experiments.runner import run_single
 from experiments.sequences import read_trajectory
 from experiments.sweep import expand_runs
-from hand.joints import JOINT_NAMES
+from hand.model.joints import JOINT_NAMES
 
 QUIET = ["output.plots=false", "output.animation=false", "methods[1].n_particles=4"]
 

@@ -10,7 +10,7 @@ from experiments.cli import main
 from experiments.errors import SequenceError
 from experiments.io import parse_csv
 from experiments.sequences import drift_path, read_frames, read_trajectory
-from hand.joints import JOINT_NAMES
+from hand.model.joints import JOINT_NAMES
 from tests.shared_data import require_shared_data
 
 from .conftest import write_trajectory

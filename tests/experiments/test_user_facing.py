@@ -20,7 +20,7 @@ from experiments.metrics import (
 )
 from experiments.report import describe_outcomes, format_table, plot_per_frame, rank_methods
 from experiments.sequences import check_sequence, load_sequence, read_trajectory
-from hand.joints import JOINT_NAMES
+from hand.model.joints import JOINT_NAMES
 
 from .conftest import TINY, write_trajectory
 
@@ -155,7 +155,7 @@ def test_estimated_trajectory_reads_back_and_posterior_spread(run_dir, tmp_path)
 
 def test_joint_spread_is_the_weighted_std():
     from experiments.runner import _joint_spread
-    from hand.state_space import StateSpace
+    from hand.tracking.state_space import StateSpace
     from smc.particle_set import ParticleSet
 
     space = StateSpace.joint_space(JOINT_NAMES)

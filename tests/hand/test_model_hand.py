@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from skimage.measure import points_in_poly
 
-from hand.hand_model import (
+from hand.model.cardboard import (
     HAND_POSES,
     MCP_POSITIONS,
     PHALANX_LENGTHS,
@@ -13,8 +13,8 @@ from hand.hand_model import (
     dip_coupling_residual,
     named_pose,
 )
-from hand.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
-from hand.kinematics import ArticulatedModel
+from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
+from hand.model.kinematics import ArticulatedModel
 
 HL, HB = 160.0, 72.0
 

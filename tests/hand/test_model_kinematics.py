@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hand.hand_model import cardboard_hand
-from hand.kinematics import ArticulatedModel
-from hand.spec import ArticulatedSpec, load_spec
+from hand.model.cardboard import cardboard_hand
+from hand.model.kinematics import ArticulatedModel
+from hand.model.spec import ArticulatedSpec, load_spec
 
 FLEX = [0, -1, 0]
 LENGTHS = (30.0, 20.0, 12.0)
@@ -147,7 +147,7 @@ def test_projection_helpers():
 
 
 def test_projection_checks_shapes_and_fills_defaults():
-    from hand.kinematics import Projection
+    from hand.model.kinematics import Projection
 
     quads = np.zeros((2, 3, 4, 2))
     p = Projection(quads=quads, front=np.ones((2, 3), bool), depth=np.zeros((2, 3)),

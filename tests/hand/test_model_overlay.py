@@ -4,10 +4,10 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from hand.hand_model import cardboard_hand, named_pose
-from hand.kinematics import ArticulatedModel
-from hand.overlay import draw_projection, overlay_sequence, save_gif, save_png
-from hand.render import render_labels
+from hand.model.cardboard import cardboard_hand, named_pose
+from hand.model.kinematics import ArticulatedModel
+from hand.model.overlay import draw_projection, overlay_sequence, save_gif, save_png
+from hand.model.render import render_labels
 
 
 @pytest.fixture(scope="module")

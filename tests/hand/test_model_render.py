@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from hand.hand_model import cardboard_hand, named_pose
-from hand.joints import joint_index
-from hand.kinematics import ArticulatedModel, Projection
-from hand.render import (
+from hand.model.cardboard import cardboard_hand, named_pose
+from hand.model.joints import joint_index
+from hand.model.kinematics import ArticulatedModel, Projection
+from hand.model.render import (
     label_dtype,
     render_labels,
     render_labels_reference,
     render_silhouettes,
     silhouette_area,
 )
-from hand.spec import load_spec
+from hand.model.spec import load_spec
 
 
 def quads_projection(quads, depth):

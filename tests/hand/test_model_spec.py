@@ -3,8 +3,8 @@
 import networkx as nx
 import pytest
 
-from hand.hand_model import cardboard_hand
-from hand.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
+from hand.model.cardboard import cardboard_hand
+from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
 
 
 def chain(**overrides):

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
-from hand.hand_model import cardboard_hand, named_pose
-from hand.kinematics import ArticulatedModel
-from hand.observation import Observation, ObservationPipeline
-from hand.spec import load_spec
-from hand.synthetic import SyntheticRenderer, clutter_background, perturb_proportions
+from hand.model.cardboard import cardboard_hand, named_pose
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import Observation, ObservationPipeline
+from hand.model.spec import load_spec
+from hand.model.synthetic import SyntheticRenderer, clutter_background, perturb_proportions
 
 POSE = np.array([160.0, 120.0])
 

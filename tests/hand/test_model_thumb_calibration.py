@@ -1,4 +1,4 @@
-"""The glove's thumb is calibrated to the cardboard thumb (hand.glove.GLOVE_CALIBRATION).
+"""The glove's thumb is calibrated to the cardboard thumb (hand.motion.glove.GLOVE_CALIBRATION).
 
 Without the calibration the recorded thumb rotation (median about 80 deg) swings the model's
 thumb across the whole palm and past the little finger, or below the wrist; these tests pin
@@ -9,18 +9,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from hand.fixtures import list_fixture_trajectories, load_fixture_trajectory
-from hand.glove import (
+from hand.model.cardboard import cardboard_hand
+from hand.model.joints import JOINT_LIMITS, JOINT_NAMES
+from hand.model.kinematics import ArticulatedModel
+from hand.motion.fixtures import list_fixture_trajectories, load_fixture_trajectory
+from hand.motion.glove import (
     GLOVE_CALIBRATION,
     GLOVE_COLUMNS,
     GLOVE_TO_JOINT,
     glove_to_joint_angles,
     load_r2g,
 )
-from hand.hand_model import cardboard_hand
-from hand.joints import JOINT_LIMITS, JOINT_NAMES
-from hand.kinematics import ArticulatedModel
-from hand.motion_model import NaturalMotionModel
+from hand.motion.natural_motion import NaturalMotionModel
 from tests.shared_data import require_shared_data
 
 ROT = JOINT_NAMES.index("thumb_cmc_rot")

@@ -1,5 +1,5 @@
-"""Glove loaders, conversion, cleaning and CSV trajectories (hand.glove, hand.glove_cleaning,
-hand.trajectory, hand.fixtures)."""
+"""Glove loaders, conversion, cleaning and CSV trajectories (hand.motion.glove, hand.motion.glove_cleaning,
+hand.motion.trajectory, hand.motion.fixtures)."""
 
 from __future__ import annotations
 
@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 import scipy.io
 
-from hand.fixtures import (
+from hand.model.joints import JOINT_NAMES, limits_array
+from hand.motion.fixtures import (
     DEMO_FIXTURE,
     FIXTURE_TRIALS,
     list_fixture_trajectories,
     load_fixture_trajectory,
 )
-from hand.glove import (
+from hand.motion.glove import (
     GLOVE_COLUMNS,
     RAW_R2G_ANGLES,
     RAW_R2G_TIMES,
@@ -27,15 +28,14 @@ from hand.glove import (
     load_r2g,
     load_r2g_raw,
 )
-from hand.glove_cleaning import (
+from hand.motion.glove_cleaning import (
     CleaningReport,
     apply_limits,
     clean_trajectory,
     drop_repeated_rows,
     resample,
 )
-from hand.joints import JOINT_NAMES, limits_array
-from hand.trajectory import (
+from hand.motion.trajectory import (
     CsvFormat,
     GloveDataError,
     JointTrajectory,

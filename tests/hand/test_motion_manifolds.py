@@ -1,4 +1,4 @@
-"""Segment geometry and the manifold graph (hand.manifolds) and basis finding (hand.bases)."""
+"""Segment geometry and the manifold graph (hand.motion.manifolds) and basis finding (hand.motion.bases)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hand import manifolds
-from hand.bases import finger_scores, finger_state_bases, kmeans_bases, make_bases
-from hand.joints import FINGERS, JOINT_NAMES
+from hand.model.joints import FINGERS, JOINT_NAMES
+from hand.motion import manifolds
+from hand.motion.bases import finger_scores, finger_state_bases, kmeans_bases, make_bases
 
 finite = st.floats(-50, 50, allow_nan=False, allow_infinity=False)
 

@@ -1,4 +1,4 @@
-"""The natural-motion model (hand.motion_model) and the synthetic generator."""
+"""The natural-motion model (hand.motion.natural_motion) and the synthetic generator."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
-import hand.motion_model as mm
-from hand.joints import JOINT_NAMES, limits_array
-from hand.motion_model import NaturalMotionModel, fit_pca, learn
-from hand.motion_synthetic import generate_natural_motion, minimum_jerk
+import hand.motion.natural_motion as mm
+from hand.model.joints import JOINT_NAMES, limits_array
+from hand.motion.natural_motion import NaturalMotionModel, fit_pca, learn
+from hand.motion.synthetic import generate_natural_motion, minimum_jerk
 from tests.shared_data import require_shared_data
 
 
@@ -135,7 +135,7 @@ def test_rebuild_reproduces_shipped_file_exactly(tmp_path):
     shared = require_shared_data()
     out = tmp_path / "model.json"
     model = mm.rebuild_default(shared, out)
-    shipped_file = Path(mm.__file__).parent / "data" / mm.DEFAULT_MODEL_FILE
+    shipped_file = Path(mm.__file__).parents[1] / "data" / mm.DEFAULT_MODEL_FILE
     assert out.read_bytes() == shipped_file.read_bytes()
     assert model == NaturalMotionModel.default()
 

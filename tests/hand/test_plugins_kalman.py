@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import smc
-from hand.priors import GaussianAXPrior
-from hand.proposals import ManifoldProposal, RandomSearchProposal
-from hand.state_space import StateSpace
+from hand.tracking.priors import GaussianAXPrior
+from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
+from hand.tracking.state_space import StateSpace
 
 SPACE = StateSpace.joint_space(("c0", "c1"), pose="none")
 A = np.array([[0.9, 0.1], [-0.1, 0.95]])

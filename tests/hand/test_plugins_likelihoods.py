@@ -5,22 +5,22 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hand.fixtures import list_fixture_trajectories, load_fixture_trajectory
-from hand.hand_model import cardboard_hand, named_pose
-from hand.joints import joint_index
-from hand.kinematics import ArticulatedModel
-from hand.likelihoods import (
+from hand.model.cardboard import cardboard_hand, named_pose
+from hand.model.joints import joint_index
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import ObservationPipeline
+from hand.model.render import silhouette_area
+from hand.model.synthetic import SyntheticRenderer
+from hand.motion.fixtures import list_fixture_trajectories, load_fixture_trajectory
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.tracking.likelihoods import (
     CombinedLikelihood,
     EdgeLikelihood,
     ProjectedStates,
     SilhouetteLikelihood,
     line_taps,
 )
-from hand.motion_model import NaturalMotionModel
-from hand.observation import ObservationPipeline
-from hand.render import silhouette_area
-from hand.state_space import StateSpace
-from hand.synthetic import SyntheticRenderer
+from hand.tracking.state_space import StateSpace
 
 POSE = np.array([160.0, 125.0])
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from hand.proposals import ManifoldProposal, RandomSearchProposal, nearest_segment
-from hand.state_space import StateSpace
+from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal, nearest_segment
+from hand.tracking.state_space import StateSpace
 
 BASES = np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 1.5]])
 EDGES = [(0, 1), (1, 2), (2, 0)]
@@ -144,7 +144,7 @@ def test_pose_part_and_determinism():
 
 
 def test_blocked_pairwise_equals_unblocked(monkeypatch):
-    import hand.proposals as mod
+    import hand.tracking.proposals as mod
 
     q = _proposal()
     kids = q.propose(np.repeat(PARENTS, 30, axis=0), None, np.random.default_rng(1), None)

@@ -5,9 +5,9 @@ import pytest
 from scipy.stats import multivariate_normal
 
 from hand._gaussian import log_add_exp, sq_dist
-from hand.joints import JOINT_NAMES
-from hand.priors import GaussianAXPrior
-from hand.state_space import StateSpace
+from hand.model.joints import JOINT_NAMES
+from hand.tracking.priors import GaussianAXPrior
+from hand.tracking.state_space import StateSpace
 
 
 def _pca_space(k=5, pose="translation", seed=0):

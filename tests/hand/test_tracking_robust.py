@@ -5,17 +5,17 @@ import pytest
 from scipy import integrate, stats
 
 import smc
-from hand.fixtures import load_fixture_trajectory
-from hand.hand_model import cardboard_hand
-from hand.kinematics import ArticulatedModel
-from hand.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
-from hand.motion_model import NaturalMotionModel
-from hand.natural_prior import NaturalPosePrior, ppca_covariance
-from hand.observation import ObservationPipeline
-from hand.partitions import branch_partitions
-from hand.priors import ScaleMixturePrior
-from hand.state_space import StateSpace
-from hand.synthetic import SyntheticRenderer
+from hand.model.cardboard import cardboard_hand
+from hand.model.kinematics import ArticulatedModel
+from hand.model.observation import ObservationPipeline
+from hand.model.synthetic import SyntheticRenderer
+from hand.motion.fixtures import load_fixture_trajectory
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
+from hand.tracking.partitions import branch_partitions
+from hand.tracking.priors import ScaleMixturePrior
+from hand.tracking.state_space import StateSpace
 
 POSE = np.array([160.0, 125.0])
 

@@ -1,7 +1,7 @@
 """Joint-angle trajectories and their CSV form.
 
 A trajectory is a ``(T, 20)`` array of joint angles in degrees, flexion positive, columns in
-:data:`hand.joints.JOINT_NAMES` order, with either time stamps or a frame rate. The CSV form
+:data:`hand.model.joints.JOINT_NAMES` order, with either time stamps or a frame rate. The CSV form
 used by the project (exported test trajectories, shipped fixtures) has one header row of the
 20 joint names and one row per frame, in degrees, at a fixed frame rate.
 
@@ -20,7 +20,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, field_validator
 
-from hand.joints import JOINT_NAMES, N_JOINTS
+from hand.model.joints import JOINT_NAMES, N_JOINTS
 
 __all__ = [
     "GloveDataError",

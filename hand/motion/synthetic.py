@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from hand.joints import FINGERS, JOINT_NAMES, clip_to_limits
-from hand.motion_model import NaturalMotionModel
-from hand.trajectory import JointTrajectory
+from hand.model.joints import FINGERS, JOINT_NAMES, clip_to_limits
+from hand.motion.natural_motion import NaturalMotionModel
+from hand.motion.trajectory import JointTrajectory
 
 __all__ = ["SyntheticMotion", "minimum_jerk", "generate_natural_motion"]
 

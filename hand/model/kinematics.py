@@ -1,6 +1,6 @@
 """Forward kinematics and orthographic projection of an articulated cardboard model.
 
-:class:`ArticulatedModel` compiles an :class:`~hand.spec.ArticulatedSpec` into arrays and
+:class:`ArticulatedModel` compiles an :class:`~hand.model.spec.ArticulatedSpec` into arrays and
 projects N poses at once (a loop over links and joints, never over poses). The camera looks
 along the model frame's ``-w`` axis (orthographic): a link of length ``L`` whose cumulative
 flexion towards the camera is ``phi`` projects to length ``L cos(phi)``, shows its back face
@@ -12,7 +12,7 @@ scale multiplies every length and the depth).
 
 Examples
 --------
->>> from hand.spec import ArticulatedSpec, JointSpec, LinkSpec
+>>> from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec
 >>> spec = ArticulatedSpec(name="stick", links=[LinkSpec(
 ...     name="a", length=40, width_base=10,
 ...     joints=[JointSpec(name="flex", axis=(0, -1, 0), limits=(0, 180))])])
@@ -30,8 +30,8 @@ import networkx as nx
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hand._kernels import project_kernel
-from hand.spec import ArticulatedSpec
+from hand.model.spec import ArticulatedSpec
+from hand.tracking._kernels import project_kernel
 
 __all__ = ["ArticulatedModel", "Projection"]
 
@@ -219,7 +219,7 @@ class ArticulatedModel:
             )
         self._links: tuple[_Link, ...] = tuple(links)
         self.parents = np.array([lk.parent for lk in links], dtype=int)
-        # the compiled links, as arrays for hand._kernels.project_kernel
+        # the compiled links, as arrays for hand.tracking._kernels.project_kernel
         joints = [jt for lk in links for jt in lk.joints]
         self._arrays = (
             self.parents.astype(np.int64),
@@ -328,7 +328,7 @@ class ArticulatedModel:
         n = q.shape[0]
         tx, ty, rot, scale = (np.ascontiguousarray(v) for v in self._pose(pose, n))
         th = np.radians(q)
-        # one compiled loop over poses (hand._kernels): Rodrigues per joint, the camera map
+        # one compiled loop over poses (hand.tracking._kernels): Rodrigues per joint, the camera map
         quads, base, tip, depth, facing = project_kernel(
             np.sin(th), np.cos(th), tx, ty, rot, scale, *self._arrays
         )

@@ -1,4 +1,4 @@
-"""The 20-DOF cardboard hand: one :class:`~hand.spec.ArticulatedSpec` among others.
+"""The 20-DOF cardboard hand: one :class:`~hand.model.spec.ArticulatedSpec` among others.
 
 Seen along the palm normal, palm facing the camera, fingers pointing up in the image. For a
 right hand the thumb is then on the image right. Proportions follow Buchholz, Armstrong &
@@ -9,7 +9,7 @@ the middle finger's axis, half a hand length from the wrist.
 
 Examples
 --------
->>> from hand.kinematics import ArticulatedModel
+>>> from hand.model.kinematics import ArticulatedModel
 >>> model = ArticulatedModel(cardboard_hand(hand_length=160))
 >>> proj = model.project(named_pose("open"), [160, 120])
 >>> proj.end_effector_tips.shape
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hand.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
-from hand.spec import ArticulatedSpec, JointSpec, LinkSpec
+from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
+from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec
 
 __all__ = [
     "PHALANX_LENGTHS",
@@ -70,7 +70,7 @@ def cardboard_hand(
     handedness: str = "right",
     thumb_inclination: float = 50.0,
 ) -> ArticulatedSpec:
-    """The 16-link, 20-joint cardboard hand as an :class:`~hand.spec.ArticulatedSpec`.
+    """The 16-link, 20-joint cardboard hand as an :class:`~hand.model.spec.ArticulatedSpec`.
 
     Parameters
     ----------
@@ -89,8 +89,8 @@ def cardboard_hand(
     -------
     ArticulatedSpec
         Links ``palm`` and ``<digit>_<segment>`` (thumb: metacarpal, proximal, distal;
-        fingers: proximal, middle, distal); joint order :data:`hand.joints.JOINT_NAMES`;
-        end effectors the five distal links in :data:`hand.joints.FINGERS` order.
+        fingers: proximal, middle, distal); joint order :data:`hand.model.joints.JOINT_NAMES`;
+        end effectors the five distal links in :data:`hand.model.joints.FINGERS` order.
     """
     HL = float(hand_length)
     if not np.isfinite(HL) or HL <= 0:
@@ -249,7 +249,7 @@ def apply_dip_coupling(theta: np.ndarray, ratio: float = 2.0 / 3.0) -> np.ndarra
     Parameters
     ----------
     theta : ndarray, shape (..., 20)
-        Degrees, :data:`hand.joints.JOINT_NAMES` order. Not modified.
+        Degrees, :data:`hand.model.joints.JOINT_NAMES` order. Not modified.
     ratio : float
         DIP / PIP ratio (2/3 after Rijpkema & Girard 1991).
     """

@@ -6,7 +6,7 @@ tests and the demo. Provenance and citation: ``hand/data/README.md``.
 
 Examples
 --------
->>> from hand.fixtures import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
+>>> from hand.motion.fixtures import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
 >>> DEMO_FIXTURE in list_fixture_trajectories()
 True
 >>> load_fixture_trajectory(DEMO_FIXTURE).angles.shape
@@ -19,7 +19,7 @@ import importlib.resources
 from collections.abc import Sequence
 from pathlib import Path
 
-from hand.trajectory import JointTrajectory, load_csv_trajectory, write_trajectory_csv
+from hand.motion.trajectory import JointTrajectory, load_csv_trajectory, write_trajectory_csv
 
 __all__ = [
     "FIXTURE_RATE_HZ",
@@ -98,7 +98,7 @@ def write_fixture_trajectories(
     Parameters
     ----------
     shared_dir
-        The ``real_glove`` folder (see :func:`hand.glove.resolve_glove_dir`).
+        The ``real_glove`` folder (see :func:`hand.motion.glove.resolve_glove_dir`).
     out_dir
         Output folder (``hand/data/trajectories`` to refresh the package's copies).
     trials
@@ -110,7 +110,7 @@ def write_fixture_trajectories(
     -------
     list of pathlib.Path
     """
-    from hand.glove import load_r2g  # local: only needed to rebuild
+    from hand.motion.glove import load_r2g  # local: only needed to rebuild
 
     subjects = sorted({s for s, _, _ in trials})
     trajectories, _ = load_r2g(shared_dir, subjects, rate_hz=FIXTURE_RATE_HZ, limits="clip")

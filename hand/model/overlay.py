@@ -5,8 +5,8 @@ Patches are drawn far to near, each as a translucent fill and an outline, so a n
 
 Examples
 --------
->>> from hand.hand_model import cardboard_hand, named_pose
->>> from hand.kinematics import ArticulatedModel
+>>> from hand.model.cardboard import cardboard_hand, named_pose
+>>> from hand.model.kinematics import ArticulatedModel
 >>> proj = ArticulatedModel(cardboard_hand()).project(named_pose("fist"), [160, 120])
 >>> draw_projection(None, proj).shape
 (240, 320, 3)
@@ -20,8 +20,8 @@ import imageio.v3 as iio
 import numpy as np
 from skimage import draw
 
-from hand.kinematics import Projection
-from hand.render import DEFAULT_IMAGE_SHAPE
+from hand.model.kinematics import Projection
+from hand.model.render import DEFAULT_IMAGE_SHAPE
 
 __all__ = [
     "FRONT_COLOUR",

@@ -2,8 +2,8 @@
 
 Shared geometry
 ---------------
-Every likelihood maps states through its :class:`~hand.state_space.StateSpace` to joint angles
-and a global pose, projects them with the :class:`~hand.kinematics.ArticulatedModel`, and
+Every likelihood maps states through its :class:`~hand.tracking.state_space.StateSpace` to joint angles
+and a global pose, projects them with the :class:`~hand.model.kinematics.ArticulatedModel`, and
 reasons about patches (convex quads). Link ``l'`` *owns* pixels over link ``l`` of the same
 hypothesis by the renderer's rule: ``l'`` is nearer (larger depth), or as near and later in
 ``link_names``. Sample points lie on *lines* of their link (the two laterals; the rows of a
@@ -59,7 +59,7 @@ the next frame re-uses (``observation.cache`` keeps only a token naming the fram
 Implementation
 --------------
 The geometry (projection, coverage) and both terms run in compiled loops over hypotheses
-(:mod:`hand._kernels`, numba), one implementation each; every ``*_reference`` method here is
+(:mod:`hand.tracking._kernels`, numba), one implementation each; every ``*_reference`` method here is
 a plain per-hypothesis Python loop sharing only the definitions with them, and the two
 agree to 1e-9 (tested; in practice to ~1e-12).
 
@@ -99,8 +99,8 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from hand import _kernels
-from hand.state_space import StateSpace
+from hand.tracking import _kernels
+from hand.tracking.state_space import StateSpace
 from smc.updates.base import check_partitions_in_range, validate_partitions
 
 __all__ = [
@@ -112,7 +112,7 @@ __all__ = [
 ]
 
 _LATERALS = ((0, 3), (1, 2))  # quad corner pairs (start, end) of the two laterals
-_NO_IMAGE = np.zeros((0, 0))  # "no silhouette to read" for hand._kernels.silhouette_kernel
+_NO_IMAGE = np.zeros((0, 0))  # "no silhouette to read" for hand.tracking._kernels.silhouette_kernel
 
 
 # ---------------------------------------------------------------------------------- geometry
@@ -223,7 +223,7 @@ class ProjectedStates:
     Attributes
     ----------
     projection
-        The :class:`hand.kinematics.Projection` of the N states.
+        The :class:`hand.model.kinematics.Projection` of the N states.
     cache
         Per-batch memo (contiguous geometry, covering pairs), shared by terms.
     """
@@ -303,7 +303,7 @@ class ProjectedStates:
         the covering quad evaluated at the 4 corners of the covered one (the segment ends are
         corner combinations, and the edge functions are affine); a pair whose corners all lie
         outside one edge is rejected at once, and only pairs whose bounding boxes meet are
-        clipped (one compiled loop over hypotheses and link pairs, ``hand._kernels``).
+        clipped (one compiled loop over hypotheses and link pairs, ``hand.tracking._kernels``).
 
         Returns
         -------
@@ -653,7 +653,7 @@ class EdgeLikelihood(_ProjectedLikelihood):
 
     def _log_table(self, observation: Any, gain: float) -> tuple[np.ndarray, np.ndarray, int]:
         """``log(1 + gain * response)`` of every pixel and orientation of ``observation``,
-        filled in lazily by :func:`hand._kernels.edge_kernel`: entry ``i`` is computed when
+        filled in lazily by :func:`hand.tracking._kernels.edge_kernel`: entry ``i`` is computed when
         ``stamp[i] == generation``.
 
         The arrays are scratch space of this likelihood (one pair per thread), re-used from
@@ -1052,11 +1052,11 @@ class CombinedLikelihood:
         coverage of the truth (``benchmarks/likelihood_temperature.py``).
     parts
         Groups of link indices for :meth:`log_likelihood_parts` (one column per group);
-        default: the model's branches (:func:`hand.partitions.branch_partitions`: palm,
+        default: the model's branches (:func:`hand.tracking.partitions.branch_partitions`: palm,
         thumb, index, middle, ring, little for the hand).
     prior
         Optional state potential added after tempering, e.g. a
-        :class:`hand.natural_prior.NaturalPosePrior` (the natural-motion model as a soft
+        :class:`hand.tracking.natural_prior.NaturalPosePrior` (the natural-motion model as a soft
         prior); anything with ``log_density(states) -> (N,)`` and, for
         :meth:`log_likelihood_parts`, ``log_density_parts(states) -> (N, K)`` over the same
         parts.
@@ -1151,11 +1151,11 @@ class CombinedLikelihood:
     def link_groups(self) -> list[np.ndarray]:
         """The link-index groups of :meth:`log_likelihood_parts`."""
         if self.parts is None:
-            from hand.partitions import branch_partitions
+            from hand.tracking.partitions import branch_partitions
 
             space = self.state_space
             if space.kind != "joint":  # the links' branches do not depend on the space
-                from hand.state_space import StateSpace
+                from hand.tracking.state_space import StateSpace
 
                 space = StateSpace.joint_space(space.joint_names, pose=space.pose)
             self.parts = [

@@ -6,14 +6,14 @@ nearer patch overlaps a farther one, back faces a little darker), rendered super
 averaged down (anti-aliased borders), then optionally blurred and corrupted by sensor noise.
 Optionally the rendered object's proportions differ slightly from the tracker's model
 (``mismatch``). The ground truth (joint angles, global pose, 2-D joint and end-effector
-positions) comes from the same :class:`~hand.kinematics.Projection` the tracker uses.
+positions) comes from the same :class:`~hand.model.kinematics.Projection` the tracker uses.
 
-The tracker must see such a frame only through :class:`hand.observation.ObservationPipeline`,
+The tracker must see such a frame only through :class:`hand.model.observation.ObservationPipeline`,
 never its ground-truth labels.
 
 Examples
 --------
->>> from hand.hand_model import cardboard_hand, named_pose
+>>> from hand.model.cardboard import cardboard_hand, named_pose
 >>> rng = np.random.default_rng(0)
 >>> renderer = SyntheticRenderer(cardboard_hand(), rng=rng)
 >>> frame = renderer.render(named_pose("open"), [160, 120], rng)
@@ -29,9 +29,9 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage import color, draw
 
-from hand.kinematics import ArticulatedModel, Projection
-from hand.render import DEFAULT_IMAGE_SHAPE, render_labels
-from hand.spec import ArticulatedSpec
+from hand.model.kinematics import ArticulatedModel, Projection
+from hand.model.render import DEFAULT_IMAGE_SHAPE, render_labels
+from hand.model.spec import ArticulatedSpec
 
 __all__ = [
     "SKIN_RGB",

@@ -64,7 +64,7 @@ class NaturalPosePrior:
     Parameters
     ----------
     state_space
-        The tracker's :class:`hand.state_space.StateSpace` (joint or configuration space;
+        The tracker's :class:`hand.tracking.state_space.StateSpace` (joint or configuration space;
         states are mapped to joint angles first).
     mean, cov
         ``(J,)`` and ``(J, J)``: the Gaussian over the joint angles (e.g.
@@ -77,7 +77,7 @@ class NaturalPosePrior:
     Examples
     --------
     >>> from hand import NaturalMotionModel
-    >>> from hand.state_space import StateSpace
+    >>> from hand.tracking.state_space import StateSpace
     >>> mm = NaturalMotionModel.default()
     >>> prior = NaturalPosePrior(StateSpace.joint_space(mm.joint_names), *ppca_covariance(mm))
     >>> natural = np.concatenate([[0.0, 0.0], mm.mean])

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from hand.joints import FINGERS, JOINT_NAMES, N_JOINTS
+from hand.model.joints import FINGERS, JOINT_NAMES, N_JOINTS
 
 __all__ = [
     "BasisMethod",

@@ -1,7 +1,7 @@
 """Compiled (numba) loops of the projection and the edge / silhouette likelihoods.
 
-One implementation per kernel; the numpy-facing wrappers live in :mod:`hand.kinematics` and
-:mod:`hand.likelihoods`, and the per-hypothesis Python references there (``*_reference``)
+One implementation per kernel; the numpy-facing wrappers live in :mod:`hand.model.kinematics` and
+:mod:`hand.tracking.likelihoods`, and the per-hypothesis Python references there (``*_reference``)
 share no code with these loops, only the definitions. Every kernel loops over hypotheses in
 the outer loop and keeps one hypothesis' geometry (a few kB) in registers and cache, so the
 cost grows with the number of sample points and overlapping patch pairs, not with

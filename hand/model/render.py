@@ -12,8 +12,8 @@ spans link rank by link rank (nearest last). No Python loop touches poses or pix
 
 Examples
 --------
->>> from hand.hand_model import cardboard_hand, named_pose
->>> from hand.kinematics import ArticulatedModel
+>>> from hand.model.cardboard import cardboard_hand, named_pose
+>>> from hand.model.kinematics import ArticulatedModel
 >>> model = ArticulatedModel(cardboard_hand())
 >>> proj = model.project(np.stack([named_pose("open"), named_pose("fist")]), [160, 120])
 >>> labels = render_labels(proj, (240, 320))
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from skimage.draw import polygon as _sk_polygon
 
-from hand.kinematics import Projection
+from hand.model.kinematics import Projection
 
 __all__ = [
     "DEFAULT_IMAGE_SHAPE",

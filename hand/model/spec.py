@@ -36,7 +36,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, mo
 
 __all__ = ["JointSpec", "LinkSpec", "ArticulatedSpec", "SpecError", "load_spec", "save_spec"]
 
-SPEC_DIR = Path(__file__).with_name("specs")
+SPEC_DIR = Path(__file__).resolve().parent.parent / "specs"
 
 
 class SpecError(ValueError):
@@ -332,7 +332,7 @@ def load_spec(name_or_path: str | Path) -> ArticulatedSpec:
         The file is not a valid spec.
     """
     if str(name_or_path) == "hand":
-        from hand.hand_model import cardboard_hand
+        from hand.model.cardboard import cardboard_hand
 
         return cardboard_hand()
     path = Path(name_or_path)

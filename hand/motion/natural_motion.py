@@ -13,7 +13,7 @@ written with ``repr``, the shortest form that round-trips). Parameters are round
 
 Examples
 --------
->>> from hand.motion_model import NaturalMotionModel
+>>> from hand.motion.natural_motion import NaturalMotionModel
 >>> m = NaturalMotionModel.default()
 >>> theta = m.to_joint_angles(m.bases[:2])
 >>> np.allclose(m.to_configuration(theta), m.bases[:2])
@@ -31,10 +31,10 @@ from typing import Any, Literal
 import networkx as nx
 import numpy as np
 
-from hand import manifolds
-from hand.bases import BasisMethod, make_bases
-from hand.joints import JOINT_NAMES, N_JOINTS
-from hand.trajectory import JointTrajectory
+from hand.model.joints import JOINT_NAMES, N_JOINTS
+from hand.motion import manifolds
+from hand.motion.bases import BasisMethod, make_bases
+from hand.motion.trajectory import JointTrajectory
 
 __all__ = [
     "FORMAT",
@@ -290,7 +290,7 @@ class NaturalMotionModel:
         configurations
             ``(N, k)`` points.
         block_size
-            Points per block (bounded memory), see :func:`hand.manifolds.nearest_manifold`.
+            Points per block (bounded memory), see :func:`hand.motion.manifolds.nearest_manifold`.
 
         Returns
         -------
@@ -469,7 +469,7 @@ def learn(
     n_bases
         Number of basis configurations ``M``.
     basis_method
-        ``"kmeans"`` or ``"finger_state"`` (see :mod:`hand.bases`).
+        ``"kmeans"`` or ``"finger_state"`` (see :mod:`hand.motion.bases`).
     graph
         ``"learned"`` (transitions seen in the data, made connected) or ``"complete"``.
         Both carry the transition counts as the edge attribute ``count``.
@@ -542,7 +542,7 @@ def rebuild_default(
     NaturalMotionModel
         Equal to :meth:`NaturalMotionModel.default` when the data are unchanged.
     """
-    from hand.glove import load_r2g  # local: glove loading is only needed to rebuild
+    from hand.motion.glove import load_r2g  # local: glove loading is only needed to rebuild
 
     s = DEFAULT_SETTINGS
     trajectories, report = load_r2g(

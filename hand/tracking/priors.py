@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hand._gaussian import Gaussian, as_covariance, check_covariance
-from hand.state_space import StateSpace
+from hand.tracking.state_space import StateSpace
 from smc.dynamics import is_block_diagonal
 from smc.logmath import log_sum_exp
 from smc.updates.base import check_partitions_in_range, validate_partitions

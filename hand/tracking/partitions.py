@@ -55,7 +55,7 @@ def branch_partitions(model: Any, state_space: Any) -> Partitions:
     model
         A :class:`hand.ArticulatedModel`.
     state_space
-        A joint-angle :class:`hand.state_space.StateSpace` of that model (a configuration
+        A joint-angle :class:`hand.tracking.state_space.StateSpace` of that model (a configuration
         space mixes every joint into every coordinate and cannot be split by branch).
 
     Returns
@@ -68,7 +68,7 @@ def branch_partitions(model: Any, state_space: Any) -> Partitions:
     Examples
     --------
     >>> from hand import ArticulatedModel, cardboard_hand
-    >>> from hand.state_space import StateSpace
+    >>> from hand.tracking.state_space import StateSpace
     >>> m = ArticulatedModel(cardboard_hand())
     >>> p = branch_partitions(m, StateSpace.joint_space(m.joint_names))
     >>> p.names[:3]

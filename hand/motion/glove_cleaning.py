@@ -7,7 +7,7 @@ Three steps, each counted in a :class:`CleaningReport`:
    (its time stamp is when the new reading arrived). The last row of a trial is kept even
    when it repeats, so the trial keeps its duration. Rows whose time stamp does not increase
    are dropped as well (counted apart).
-2. **Anatomical limits** (:data:`hand.joints.JOINT_LIMITS`). Values outside are either
+2. **Anatomical limits** (:data:`hand.model.joints.JOINT_LIMITS`). Values outside are either
    clipped to the limit or their whole row is dropped; counted per joint and direction.
 3. **Resampling** to a uniform frame rate by linear interpolation between the real samples.
 """
@@ -20,8 +20,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from hand.joints import JOINT_NAMES, N_JOINTS, limits_array
-from hand.trajectory import JointTrajectory
+from hand.model.joints import JOINT_NAMES, N_JOINTS, limits_array
+from hand.motion.trajectory import JointTrajectory
 
 __all__ = [
     "CleaningReport",
@@ -186,7 +186,7 @@ def drop_repeated_rows(
 def apply_limits(
     angles: np.ndarray, policy: LimitPolicy = "clip"
 ) -> tuple[np.ndarray, np.ndarray, dict[str, int], dict[str, int]]:
-    """Count and treat values outside :data:`hand.joints.JOINT_LIMITS`.
+    """Count and treat values outside :data:`hand.model.joints.JOINT_LIMITS`.
 
     Parameters
     ----------

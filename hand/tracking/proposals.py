@@ -41,8 +41,8 @@ import numpy as np
 from scipy.special import logsumexp
 
 from hand._gaussian import Gaussian, as_covariance, check_covariance, log_add_exp, sq_dist
-from hand.manifolds import project_onto_segments
-from hand.state_space import StateSpace
+from hand.motion.manifolds import project_onto_segments
+from hand.tracking.state_space import StateSpace
 
 __all__ = ["ManifoldProposal", "RandomSearchProposal", "nearest_segment"]
 
@@ -73,7 +73,7 @@ def nearest_segment(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nearest segment of every point, as an edge index.
 
-    Like :func:`hand.manifolds.nearest_manifold` (whose projection it uses) but returning the
+    Like :func:`hand.motion.manifolds.nearest_manifold` (whose projection it uses) but returning the
     edge's row in ``edges``, which the proposal's per-edge tables are indexed by.
 
     Parameters

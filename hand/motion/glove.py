@@ -8,7 +8,7 @@ radians with flexion negative. Columns 0-19 are the finger joints::
     8 M_MCP  9 M_PIP 10 M_DIP 11 M_ABD  12 R_MCP 13 R_PIP 14 R_DIP 15 R_ABD
    16 L_MCP 17 L_PIP 18 L_DIP 19 L_ABD  20 palm arch 21 wrist pitch 22 wrist yaw
 
-Conversion to :data:`hand.joints.JOINT_NAMES` (degrees, flexion positive):
+Conversion to :data:`hand.model.joints.JOINT_NAMES` (degrees, flexion positive):
 
 * MCP, PIP, DIP, thumb MCP and IP: negated (the glove's flexion is negative).
 * Thumb rotation ``T_Rot``: negated, then calibrated (:data:`GLOVE_CALIBRATION`). The
@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from hand.glove_cleaning import CleaningReport, LimitPolicy, clean_trajectory
-from hand.joints import JOINT_NAMES
-from hand.trajectory import GloveDataError, JointTrajectory, write_trajectory_csv
+from hand.model.joints import JOINT_NAMES
+from hand.motion.glove_cleaning import CleaningReport, LimitPolicy, clean_trajectory
+from hand.motion.trajectory import GloveDataError, JointTrajectory, write_trajectory_csv
 
 __all__ = [
     "GLOVE_COLUMNS",
@@ -393,7 +393,7 @@ def load_r2g(
     rate_hz: float | None = 30.0,
     limits: LimitPolicy = "clip",
 ) -> tuple[list[JointTrajectory], CleaningReport]:
-    """Raw reach-to-grasp repetitions, cleaned (see :mod:`hand.glove_cleaning`).
+    """Raw reach-to-grasp repetitions, cleaned (see :mod:`hand.motion.glove_cleaning`).
 
     Parameters
     ----------

@@ -1,0 +1,5 @@
+"""The articulated model: specs, kinematics, the cardboard hand, rendering and observations.
+
+Nothing here knows about tracking: these modules turn a spec and joint angles into
+projected patches, images and the edge/silhouette observations computed from images.
+"""

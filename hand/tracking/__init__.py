@@ -1,0 +1,1 @@
+"""The hand's tracker plug-ins for :mod:`smc`: state space, priors, proposals, likelihoods."""
