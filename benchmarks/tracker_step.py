@@ -22,7 +22,8 @@ and ``reference_s_per_hypothesis``.
 Before / after the compiled kernels (issue 14)
 ----------------------------------------------
 2 shared cores, one BLAS thread, numpy 2.4, numba 0.68. "Before" is the numpy
-implementation of commit 4737929 (``hand/tracking/likelihoods.py``, ``hand/model/kinematics.py``), timed
+implementation of commit 4737929 (``hand/likelihoods.py``, ``hand/kinematics.py``, today in
+``hand/tracking/`` and ``hand/model/``), timed
 in the same process as "after", alternating call by call (fastest of 7-15 calls, each on a
 fresh observation, so the per-frame work is included):
 

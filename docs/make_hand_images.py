@@ -77,7 +77,8 @@ def main(argv: list[str] | None = None) -> None:
 
 # ---------------------------------------------------------------- thumb calibration
 def load_trials(subjects, calibrate: bool):
-    """The cleaned 30 Hz repetitions as :func:`hand.motion.glove.load_r2g` gives them, with the thumb
+    """The cleaned 30 Hz repetitions as :func:`hand.motion.glove.load_r2g` gives them, with the
+    thumb
     calibration (``calibrate=True``: exactly ``load_r2g``) or with the sign-and-units
     conversion alone (the mapping before the calibration)."""
     from hand.motion.glove import glove_to_joint_angles, load_r2g_raw

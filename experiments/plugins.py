@@ -3,7 +3,8 @@
 Each built-in is a thin factory around a class of :mod:`smc` or :mod:`hand`: it turns the
 file's readable parameters (sigmas in degrees and pixels) into the matrices the class takes,
 for whichever state space the method uses. Sigmas given "in joint degrees" are pushed into a
-configuration space with :meth:`hand.tracking.state_space.StateSpace.joint_covariance_to_articulation`
+configuration space with
+:meth:`hand.tracking.state_space.StateSpace.joint_covariance_to_articulation`
 (for orthonormal PCA axes, ``s^2 I_20 -> s^2 I_k``).
 
 =========== ================ ==============================================================

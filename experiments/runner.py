@@ -207,7 +207,7 @@ def load_motion_model(config: ExperimentConfig) -> Any:
 
 
 def build_state_space(method: MethodConfig, joint_names: tuple[str, ...], motion: Any) -> Any:
-    """The method's :class:`hand.tracking.state_space.StateSpace` (``motion`` used in config space)."""
+    """The method's :class:`hand.tracking.state_space.StateSpace` (``motion`` in config space)."""
     from hand.tracking.state_space import StateSpace
 
     if method.state_space == "joint":

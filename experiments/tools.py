@@ -26,9 +26,9 @@ def learn_model(
 ) -> Any:
     """Learn the natural-motion model from the glove recordings and save it to ``out``.
 
-    With no option given this is :func:`hand.motion.natural_motion.rebuild_default`, which reproduces
-    the shipped model file exactly; any option re-learns from the training subjects with the
-    shipped settings changed accordingly (:func:`hand.motion.natural_motion.learn`).
+    With no option given this is :func:`hand.motion.natural_motion.rebuild_default`, which
+    reproduces the shipped model file exactly; any option re-learns from the training subjects
+    with the shipped settings changed accordingly (:func:`hand.motion.natural_motion.learn`).
 
     Parameters
     ----------

@@ -6,7 +6,7 @@ tests and the demo. Provenance and citation: ``hand/data/README.md``.
 
 Examples
 --------
->>> from hand.motion.fixtures import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
+>>> from hand import DEMO_FIXTURE, list_fixture_trajectories, load_fixture_trajectory
 >>> DEMO_FIXTURE in list_fixture_trajectories()
 True
 >>> load_fixture_trajectory(DEMO_FIXTURE).angles.shape

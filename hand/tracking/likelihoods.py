@@ -2,8 +2,9 @@
 
 Shared geometry
 ---------------
-Every likelihood maps states through its :class:`~hand.tracking.state_space.StateSpace` to joint angles
-and a global pose, projects them with the :class:`~hand.model.kinematics.ArticulatedModel`, and
+Every likelihood maps states through its :class:`~hand.tracking.state_space.StateSpace` to
+joint angles and a global pose, projects them with the
+:class:`~hand.model.kinematics.ArticulatedModel`, and
 reasons about patches (convex quads). Link ``l'`` *owns* pixels over link ``l`` of the same
 hypothesis by the renderer's rule: ``l'`` is nearer (larger depth), or as near and later in
 ``link_names``. Sample points lie on *lines* of their link (the two laterals; the rows of a
@@ -59,8 +60,8 @@ the next frame re-uses (``observation.cache`` keeps only a token naming the fram
 Implementation
 --------------
 The geometry (projection, coverage) and both terms run in compiled loops over hypotheses
-(:mod:`hand.tracking._kernels`, numba), one implementation each; every ``*_reference`` method here is
-a plain per-hypothesis Python loop sharing only the definitions with them, and the two
+(:mod:`hand.tracking._kernels`, numba), one implementation each; every ``*_reference`` method
+here is a plain per-hypothesis Python loop sharing only the definitions with them, and the two
 agree to 1e-9 (tested; in practice to ~1e-12).
 
 Silhouette term (:class:`SilhouetteLikelihood`)

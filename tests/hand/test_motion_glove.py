@@ -1,5 +1,5 @@
-"""Glove loaders, conversion, cleaning and CSV trajectories (hand.motion.glove, hand.motion.glove_cleaning,
-hand.motion.trajectory, hand.motion.fixtures)."""
+"""Glove loaders, conversion, cleaning and CSV trajectories (hand.motion.glove,
+hand.motion.glove_cleaning, hand.motion.trajectory, hand.motion.fixtures)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Segment geometry and the manifold graph (hand.motion.manifolds) and basis finding (hand.motion.bases)."""
+"""Segment geometry and the manifold graph (hand.motion.manifolds) and basis finding
+(hand.motion.bases)."""
 
 from __future__ import annotations
 
