@@ -14,7 +14,7 @@ from smc.errors import DegenerateWeightsError, SMCError
 from smc.filter import Callback, FilterResult, FrameDiagnostics, ParticleFilter
 from smc.gaussian import GaussianKernel, as_covariance
 from smc.initial import GaussianInitial
-from smc.interfaces import Initial, Likelihood, Proposal, Resampler, TransitionPrior
+from smc.interfaces import Initial, Likelihood, Proposal, Recentred, Resampler, TransitionPrior
 from smc.kalman import KalmanResult, kalman_filter, rts_smoother
 from smc.likelihoods import LinearGaussianLikelihood
 from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
@@ -79,6 +79,7 @@ __all__ = [
     "PartitionedUpdate",
     "Proposal",
     "RESAMPLERS",
+    "Recentred",
     "Resampler",
     "ResidualResampler",
     "SMCError",

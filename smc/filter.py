@@ -571,7 +571,9 @@ class ParticleFilter:
             observation objects.
         callback : callable, optional
             ``callback(frame_index, particle_set, diagnostics)`` after every frame; a true
-            return value stops the run.
+            return value stops the run. The callback may use the frame's observation (the
+            iterable is advanced only after it returns), so observations can be produced
+            lazily, one frame at a time, by a generator.
         reset : bool, optional
             Start from frame 0 with the remembered seed (default). ``False`` continues from
             the current state.
@@ -589,6 +591,13 @@ class ParticleFilter:
             for the likelihood.
         DegenerateWeightsError
             If a frame's weights all vanish.
+
+        Notes
+        -----
+        Before every frame, a prior or proposal implementing :class:`smc.interfaces.Recentred`
+        receives ``recenter(particles)`` with the current weighted set (``None`` before the
+        first frame); plug-ins without ``recenter`` are not touched, so their runs are as
+        before.
         """
         if isinstance(observations, np.ndarray):
             if observations.ndim == 0:
@@ -620,7 +629,10 @@ class ParticleFilter:
         evals: list[int] = []
         betas: list[tuple[float, ...]] = []
         stopped = False
+        centred = _recentred(self.prior, self.proposal)
         for observation in observations:
+            for plugin in centred:
+                plugin.recenter(self._particles)
             diag = self.step(observation)
             ps = self._particles
             assert ps is not None
@@ -660,3 +672,12 @@ class ParticleFilter:
             f"ess_threshold={self.ess_threshold}, proposal={self.proposal!r}, "
             f"resampler={self.resampler!r}, update={self.update!r})"
         )
+
+
+def _recentred(*plugins: Any) -> list[Any]:
+    """The distinct plug-ins among ``plugins`` with a callable ``recenter`` (Recentred)."""
+    out: list[Any] = []
+    for p in plugins:
+        if callable(getattr(p, "recenter", None)) and not any(p is q for q in out):
+            out.append(p)
+    return out

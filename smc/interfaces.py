@@ -7,15 +7,21 @@ any small class with the right methods; nothing forces inheritance.
 Pairwise densities return ``(M, N)`` arrays: entry ``[m, n]`` is the log density of
 ``new[m]`` given ``old[n]``. The marginal weighting scheme needs them; the standard scheme
 only needs the cheap paired form (``new[i]`` given ``old[i]``).
+
+One optional interface, :class:`Recentred`, lets a prior or proposal follow the filter's
+estimate: :meth:`smc.ParticleFilter.run` calls its ``recenter(particles)`` before every frame.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Initial", "TransitionPrior", "Proposal", "Likelihood", "Resampler"]
+if TYPE_CHECKING:  # the particle set is only named in annotations
+    from smc.particle_set import ParticleSet
+
+__all__ = ["Initial", "TransitionPrior", "Proposal", "Likelihood", "Resampler", "Recentred"]
 
 
 @runtime_checkable
@@ -90,4 +96,24 @@ class Resampler(Protocol):
 
     def __call__(self, weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``(N,)`` weights summing to 1 (within float error) -> ``(N,)`` int64 ancestors."""
+        ...
+
+
+@runtime_checkable
+class Recentred(Protocol):
+    """Optional: a prior or proposal centred on the filter's current estimate.
+
+    A plug-in whose distribution is built around the previous estimate rather than around
+    each parent (the random-search baseline: ``q(x') = N(x'; c, Sigma)`` with ``c`` the
+    previous weighted mean) implements ``recenter``. :meth:`smc.ParticleFilter.run` calls it
+    on the prior and on the proposal, when they have it, before every frame, with the
+    weighted set of the previous frame (``None`` before the first frame of a run). A caller
+    driving :meth:`smc.ParticleFilter.step` itself calls it the same way.
+
+    Such a plug-in's transition density is not a function of the previous state alone, so
+    smoothers that need ``p(x_t | x_{t-1})`` cannot use it.
+    """
+
+    def recenter(self, particles: ParticleSet | None) -> None:
+        """Centre the next frame's draws on ``particles`` (``None``: no estimate yet)."""
         ...

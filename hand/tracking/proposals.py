@@ -462,8 +462,9 @@ class RandomSearchProposal:
     """The paper's first baseline: hypotheses from a fixed Gaussian around the last estimate.
 
     ``q(x') = N(x'; c, Sigma)`` with ``c`` the previous estimate. The centre is the
-    explicitly set :attr:`center` when there is one (call :meth:`set_center`, e.g. from a
-    filter callback with the previous weighted mean); otherwise it is the mean of the
+    explicitly set :attr:`center` when there is one (:meth:`recenter`, which
+    :meth:`smc.ParticleFilter.run` calls before every frame with the previous weighted set:
+    :class:`smc.interfaces.Recentred`; or :meth:`set_center`); otherwise it is the mean of the
     ``parents`` handed to :meth:`propose` (with resampling at every step those are drawn by
     weight, so their mean estimates the weighted mean). The centre used by the last
     :meth:`propose` is kept, and the densities refer to it, so ``q`` is the same for every
@@ -529,6 +530,14 @@ class RandomSearchProposal:
         if c.shape != (self.state_space.dim,) or not np.all(np.isfinite(c)):
             raise ValueError(f"center must be a finite ({self.state_space.dim},) vector")
         self.center = c
+
+    def recenter(self, particles: Any) -> None:
+        """Centre the next proposals on the weighted mean of ``particles`` (a ParticleSet).
+
+        ``None`` (before the first frame) clears the centre. The optional
+        :class:`smc.interfaces.Recentred` interface: :meth:`smc.ParticleFilter.run` calls it.
+        """
+        self.set_center(None if particles is None else particles.mean)
 
     def _centre_for(self, parents: np.ndarray) -> np.ndarray:
         return self.center if self.center is not None else parents.mean(axis=0)
