@@ -50,15 +50,13 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from experiments.loading import load_config, select_methods  # noqa: E402
-from experiments.runner import _cached_sequence, run_single  # noqa: E402
-from experiments.sequences import build_object  # noqa: E402
+from experiments.runner import run_single  # noqa: E402
+from experiments.scene import cached_scene  # noqa: E402
 from hand.model.joints import clip_to_limits  # noqa: E402
 from hand.motion.fixtures import list_fixture_trajectories  # noqa: E402
-from hand.tracking.likelihoods import (  # noqa: E402
-    CombinedLikelihood,
-    EdgeLikelihood,
-    SilhouetteLikelihood,
-)
+from hand.tracking.combined import CombinedLikelihood  # noqa: E402
+from hand.tracking.edge import EdgeLikelihood  # noqa: E402
+from hand.tracking.silhouette import SilhouetteLikelihood  # noqa: E402
 from hand.tracking.state_space import StateSpace  # noqa: E402
 
 #: name -> (EdgeLikelihood kwargs, SilhouetteLikelihood kwargs)
@@ -91,8 +89,8 @@ def diagnose(
         over = [f"sequence.path=package://hand/data/trajectories/{name}.csv",
                 f"sequence.n_frames={n_frames}", "seeds=[0]"]  # fmt: skip
         cfg = load_config("demo", overrides=over + _likelihood_overrides(*SETTINGS["paper"]))
-        seq = _cached_sequence(cfg)
-        _, model, hand_length = build_object(cfg.object)
+        scene = cached_scene(cfg)
+        seq, model, hand_length = scene.sequence, scene.model, scene.hand_length
         space = StateSpace.joint_space(model.joint_names)
         run = run_single(select_methods(cfg, ["manifold_is"]))
         threshold = cfg.metrics.lost_fraction * hand_length

@@ -46,7 +46,7 @@ if str(ROOT) not in sys.path:
 from experiments.loading import load_config, select_methods  # noqa: E402
 from experiments.metrics import fingertips, lost_at_frame, tracked_fraction  # noqa: E402
 from experiments.runner import build_filter  # noqa: E402
-from experiments.sequences import build_object, load_sequence  # noqa: E402
+from experiments.scene import build_scene  # noqa: E402
 
 CONFIG = ROOT / "experiments" / "configs" / "robust_tracking.yaml"
 FIXTURES = ("s6_harness_tied_t1", "s6_scissors_t1", "s7_screwdriver_t2", "s7_zip_tie_t1")
@@ -77,9 +77,9 @@ def run_one(config: Any, method: str, temperature: float, seed: int) -> dict[str
     cfg = config.model_copy(deep=True)
     m = cfg.method(method)
     m.likelihood.params = {**m.likelihood.params, "temperature": float(temperature)}
-    spec, model, hand_length = build_object(cfg.object)
-    seq = load_sequence(cfg)
-    pf, space, _ = build_filter(cfg, m, seed, seq, model, spec)
+    scene = build_scene(cfg)
+    model, hand_length, seq = scene.model, scene.hand_length, scene.sequence
+    pf, space, _ = build_filter(scene, m, seed)
     truth = fingertips(model, seq.truth_angles, seq.truth_pose)  # (T, F, 2)
     inside, width, err, evals = [], [], [], []
 

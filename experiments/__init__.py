@@ -30,6 +30,8 @@ from experiments.metrics import (
 )
 from experiments.registry import Registry, default_registry, register_plugin
 from experiments.runner import RunResult, run_single
+from experiments.scene import Scene, build_scene
+from experiments.sequences import FrameSequence
 from experiments.sweep import RunSpec, SweepResult, expand_runs, run_sweep
 
 __all__ = [
@@ -37,17 +39,20 @@ __all__ = [
     "ExperimentConfig",
     "ExperimentError",
     "ExperimentResult",
+    "FrameSequence",
     "MethodConfig",
     "PluginSpec",
     "Registry",
     "RegistryError",
     "RunResult",
     "RunSpec",
+    "Scene",
     "SequenceConfig",
     "SequenceError",
     "SweepResult",
     "config_from_dict",
     "config_hash",
+    "build_scene",
     "default_registry",
     "dump_config",
     "expand_runs",

@@ -21,6 +21,7 @@ import numpy as np
 
 from experiments.config import ExperimentConfig
 from experiments.io import atomic_path
+from experiments.scene import Scene
 
 __all__ = [
     "overlay_frames",
@@ -173,21 +174,33 @@ def _label(frame: np.ndarray, lines: Sequence[str], size: int = 12) -> np.ndarra
 
 def write_overlay_gifs(
     out_dir: Path,
-    config: ExperimentConfig,
+    scene: Scene,
     payloads: Sequence[Mapping[str, Any]],
     picks: Mapping[str, str],
+    config: ExperimentConfig | None = None,
 ) -> list[Path]:
     """Write ``overlay_<kind>_<method>.gif`` for each ``{kind: method}`` in ``picks``.
 
     The first seed of each method: the truth filled and the estimate outlined over it on the
     same frame, over every frame or an even subsample (``config.output.animation_frames``
     at most), at :func:`animation_fps`.
-    """
-    from experiments.runner import _cached_sequence
-    from experiments.sequences import build_object
 
-    _, model, _ = build_object(config.object)
-    seq = _cached_sequence(config)
+    Parameters
+    ----------
+    out_dir
+        Where the GIFs go.
+    scene
+        The experiment's scene (the model and the frames).
+    payloads
+        The runs' records (``arrays``: ``estimate_angles``, ``estimate_pose``, ``tip_error``).
+    picks
+        ``{kind: method}``, e.g. ``{"best": "manifold_is"}``.
+    config
+        The experiment (its ``output`` settings; default: the scene's config).
+    """
+    config = scene.config if config is None else config
+    model = scene.model
+    seq = scene.sequence
     idx = frame_indices(seq.n_frames, config.output.animation_frames)
     step = int(idx[1] - idx[0]) if idx.size > 1 else 1
     fps = animation_fps(step, config.output.animation_fps)

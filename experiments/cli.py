@@ -25,8 +25,21 @@ import argparse
 import os
 import sys
 import warnings
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
+
+from experiments.errors import ExperimentError
+from experiments.experiment import run_experiment
+from experiments.io import read_json
+from experiments.loading import config_hash, dump_config, load_config, select_methods
+from experiments.registry import default_registry
+from experiments.report import format_table
+from experiments.sequences import check_sequence
+from experiments.sweep import parse_grid, run_sweep
+from experiments.tools import learn_model, render_trajectory
+from hand.motion.glove import export_test_trajectories
+from hand.motion.trajectory import GloveDataError
 
 __all__ = ["build_parser", "main"]
 
@@ -53,8 +66,6 @@ def _add_out_mode(p: argparse.ArgumentParser) -> None:
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("handsmc")
     except PackageNotFoundError:  # pragma: no cover - running from a source tree
@@ -152,9 +163,6 @@ def _print_result(result: Any) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from experiments.experiment import run_experiment
-    from experiments.loading import load_config, select_methods
-
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
     result = run_experiment(
         cfg, args.out, workers=args.workers, progress=not args.quiet, mode=_mode(args)
@@ -171,9 +179,6 @@ def _report_failures(failed: list[dict]) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from experiments.experiment import run_experiment
-    from experiments.loading import load_config
-
     cfg = load_config("demo", args.overrides)
     workers = 2 if args.workers is None else args.workers
     result = run_experiment(
@@ -186,10 +191,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from experiments.loading import load_config, select_methods
-    from experiments.report import format_table
-    from experiments.sweep import parse_grid, run_sweep
-
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
     out = args.out or str(Path("sweeps") / cfg.name)
     with warnings.catch_warnings(record=True) as caught:
@@ -206,7 +207,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         )
     for w in caught:  # e.g. a damaged result.json, run again
         print(f"warning: {w.message}", file=sys.stderr)
-    from experiments.io import read_json
 
     summary = read_json(Path(out) / "summary.json")
     print(format_table(summary["groups"]), end="")
@@ -221,9 +221,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from experiments.loading import config_hash, dump_config, load_config, select_methods
-    from experiments.sequences import check_sequence
-
     cfg = select_methods(load_config(args.config, args.overrides), _methods(args.methods))
     what = check_sequence(cfg)
     print(dump_config(cfg), end="")
@@ -233,8 +230,6 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_plugins(args: argparse.Namespace) -> int:
-    from experiments.registry import default_registry
-
     for role, rows in default_registry().describe().items():
         print(f"{role}:")
         for r in rows:
@@ -246,8 +241,6 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from experiments.tools import learn_model
-
     model = learn_model(
         args.data,
         args.out,
@@ -263,8 +256,6 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from experiments.tools import render_trajectory
-
     written = render_trajectory(args.trajectory, args.out, args.overrides, png=args.png)
     for p in written:
         print(p)
@@ -272,8 +263,6 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from hand.motion.glove import export_test_trajectories
-
     paths = export_test_trajectories(args.out, args.data, rate_hz=args.rate)
     print(f"wrote {len(paths)} trajectories to {args.out}")
     return 0
@@ -297,9 +286,6 @@ def main(argv: list[str] | None = None) -> int:
     Errors in the user's input (a bad config, a missing file, a malformed trajectory or
     glove file) are printed as one readable message with exit status 2, without a traceback.
     """
-    from experiments.errors import ExperimentError
-    from hand.motion.trajectory import GloveDataError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

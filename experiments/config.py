@@ -27,7 +27,11 @@ from pydantic import (
 from experiments.errors import RegistryError
 from experiments.registry import Registry, default_registry
 
+#: Former spellings of ``methods[i].state_space`` still accepted, and what they mean.
+STATE_SPACE_ALIASES: dict[str, str] = {"config": "configuration"}
+
 __all__ = [
+    "STATE_SPACE_ALIASES",
     "PACKAGE_SCHEME",
     "StrictModel",
     "PluginSpec",
@@ -237,8 +241,9 @@ class MethodConfig(StrictModel):
     """One tracking method: a state space, plug-ins, weighting, N and the ESS threshold."""
 
     name: str = Field(description="unique identifier (letters, digits, _ . -)")
-    state_space: Literal["joint", "config"] = Field(
-        description="'joint': 20 joint angles; 'config': the k-D configuration space"
+    state_space: Literal["joint", "configuration"] = Field(
+        description="'joint': 20 joint angles; 'configuration' (alias 'config'): the k-D "
+        "configuration space"
     )
     pose: Literal["translation", "similarity"] = Field(
         "translation", description="global pose in the state: 2-D translation, or + rotation/scale"
@@ -268,6 +273,12 @@ class MethodConfig(StrictModel):
     smoother: SmootherConfig | None = Field(
         None, description="also write smoothed estimates (off when absent); see SmootherConfig"
     )
+
+    @field_validator("state_space", mode="before")
+    @classmethod
+    def _state_space_alias(cls, v: Any) -> Any:
+        """``config`` is accepted as the former spelling of ``configuration``."""
+        return STATE_SPACE_ALIASES.get(v, v) if isinstance(v, str) else v
 
     @field_validator("name")
     @classmethod

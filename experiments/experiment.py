@@ -31,11 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from experiments.animation import write_overlay_gifs
 from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
 from experiments.io import atomic_write_text, format_csv, parse_csv, read_json
 from experiments.loading import config_hash, dump_config, load_config
 from experiments.report import method_summaries, ranked_methods, write_run_report
+from experiments.scene import cached_scene
 from experiments.sweep import expand_runs, run_specs
 
 __all__ = [
@@ -242,8 +244,6 @@ def run_experiment(
         When the sequence cannot be read (nothing is written then), or the folder holds
         results and ``mode`` does not allow it.
     """
-    from experiments.runner import _cached_sequence
-
     t0 = time.perf_counter()
     config = config.model_copy(update={"grid": {}})
     out = Path(out_dir) if out_dir is not None else default_out_dir(config)
@@ -251,7 +251,7 @@ def run_experiment(
     # read the sequence once, before anything is written: a sequence that cannot be read
     # fails here, once, with the reader's message (the forked pool workers inherit it, and
     # the overlay animations need it in this process anyway)
-    _cached_sequence(config)
+    scene = cached_scene(config)
     finished = _finished_payloads(out, config) if mode == "resume" else {}
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", dump_config(config))
@@ -286,8 +286,6 @@ def run_experiment(
     }
     overlays: dict[str, str] = {}
     if config.output.animation:
-        from experiments.animation import write_overlay_gifs
-
         methods = method_summaries(payloads)
         ranked = ranked_methods(methods)
         captions = {}
@@ -301,7 +299,7 @@ def run_experiment(
             ok = [m for m in methods if methods[m].get("aggregate")][:2]
             picks = {f"estimate-{i + 1}": m for i, m in enumerate(ok)}
             captions = {k: "Estimate (no ground truth to rank by)" for k in picks}
-        for kind, gif in zip(picks, write_overlay_gifs(out, config, payloads, picks),
+        for kind, gif in zip(picks, write_overlay_gifs(out, scene, payloads, picks, config),
                              strict=False):  # fmt: skip
             m = picks[kind]
             err = (methods[m]["aggregate"] or {}).get("mean_tip_error_px")

@@ -18,21 +18,34 @@ prior       random_search    a Gaussian around the previous estimate, independen
 proposal    bootstrap        :class:`smc.BootstrapProposal` (propose from the prior)
 proposal    manifold         :class:`hand.tracking.proposals.ManifoldProposal` (the paper's sampler)
 proposal    random_search    :class:`hand.tracking.proposals.RandomSearchProposal`
-likelihood  edge             :class:`hand.tracking.likelihoods.EdgeLikelihood`
-likelihood  silhouette       :class:`hand.tracking.likelihoods.SilhouetteLikelihood`
+likelihood  edge             :class:`hand.tracking.edge.EdgeLikelihood`
+likelihood  silhouette       :class:`hand.tracking.silhouette.SilhouetteLikelihood`
 likelihood  edge_silhouette  their weighted product (a sum in log space)
 resampler   multinomial, stratified, systematic, residual (:mod:`smc`)
 =========== ================ ==============================================================
 
-A plug-in with a ``set_center(mean)`` method receives the previous frame's weighted-mean
-state before each step (the random-search baselines use it).
+A prior or proposal with a ``recenter(particles)`` method (:class:`smc.interfaces.Recentred`)
+receives the previous frame's weighted set before each step, from
+:meth:`smc.ParticleFilter.run` (the random-search baselines use it).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+import smc
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
+from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
+from hand.tracking.partitions import branch_partitions
+from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
+from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
+from hand.tracking.silhouette import SilhouetteLikelihood
+from hand.tracking.state_space import StateSpace
 
 __all__ = [
     "register_builtins",
@@ -122,10 +135,11 @@ class AroundStart:
 class RandomSearchPrior:
     """The random-search baseline as dynamics: ``p(x_t | x_{t-1}) = N(x_t; c, Sigma)``.
 
-    ``c`` is the previous estimate (set by the runner through :meth:`set_center`; the
-    parents' mean otherwise) and the same for every parent. Paired with the bootstrap
-    proposal, ``p / q = 1`` and each hypothesis is weighted by its likelihood alone, as in
-    the paper's baseline. Wraps :class:`hand.tracking.proposals.RandomSearchProposal`.
+    ``c`` is the previous estimate (set through :meth:`recenter`, which the filter calls
+    before every frame; the parents' mean otherwise) and the same for every parent. Paired
+    with the bootstrap proposal, ``p / q = 1`` and each hypothesis is weighted by its
+    likelihood alone, as in the paper's baseline. Wraps
+    :class:`hand.tracking.proposals.RandomSearchProposal`.
 
     Parameters
     ----------
@@ -149,9 +163,11 @@ class RandomSearchPrior:
             state_space, joint_sigma, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
         )
 
-    def set_center(self, center: np.ndarray | None) -> None:
-        """Centre the next hypotheses on ``center`` (the previous weighted mean)."""
-        self._q.set_center(center)
+    def recenter(self, particles: smc.ParticleSet | None) -> None:
+        """Centre the next hypotheses on the weighted mean of ``particles`` (the previous
+        frame's set; ``None`` before the first frame): :class:`smc.interfaces.Recentred`,
+        called by :meth:`smc.ParticleFilter.run`."""
+        self._q.recenter(particles)
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One hypothesis per parent, all from the same Gaussian."""
@@ -180,7 +196,6 @@ def _gaussian_ax(
     ``sigma_deg`` is the per-joint spread in degrees; ``articulation_sigma`` (state units, one
     per articulation column) replaces it when given.
     """
-    from hand.tracking.priors import GaussianAXPrior
 
     if articulation_sigma is not None:
         cov = np.diag(np.asarray(articulation_sigma, dtype=float) ** 2)
@@ -208,7 +223,6 @@ def _manifold(
     ``Sigma_1`` from ``sigma_deg``; a ``defensive_fraction`` of random-walk children with
     ``defensive_sigma_deg`` (default ``sigma_deg``).
     """
-    from hand.tracking.proposals import ManifoldProposal
 
     cov = articulation_cov(state_space, sigma_deg)
     dcov = (
@@ -234,7 +248,6 @@ def _random_search_proposal(
     sigma_log_scale: float = 0.01,
 ) -> Any:
     """Hypotheses from N(previous estimate, joint_sigma^2 per joint) (the paper's baseline)."""
-    from hand.tracking.proposals import RandomSearchProposal
 
     ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
     return RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
@@ -242,7 +255,6 @@ def _random_search_proposal(
 
 def _branch_groups(model: Any, state_space: Any) -> tuple[list[list[int]], list[list[int]]]:
     """State-column groups and joint-index groups of the model's branches (joint space)."""
-    from hand.tracking.partitions import branch_partitions
 
     parts = branch_partitions(model, state_space)
     p = state_space.pose_dim
@@ -281,8 +293,6 @@ def _heavy_tailed(
     scale for the whole state (:class:`hand.tracking.priors.GaussianScaleMixturePrior`; not for the
     partitioned update, no resets).
     """
-    from hand.tracking.natural_prior import ppca_covariance
-    from hand.tracking.priors import GaussianScaleMixturePrior, ScaleMixturePrior
 
     p = state_space.pose_dim
     sig = np.empty(state_space.dim)
@@ -343,7 +353,6 @@ def _heavy_tailed(
 
 def _importance_update() -> Any:
     """One reweighting of the proposed particles by the likelihood (the default)."""
-    import smc
 
     return smc.ImportanceUpdate()
 
@@ -359,7 +368,6 @@ def _partitions_param(value: Any, model: Any, state_space: Any, what: str) -> An
 
 
 def _tempered_settings(params: dict[str, Any] | None) -> Any:
-    import smc
 
     return None if params is None else smc.TemperedUpdate(**params)
 
@@ -376,7 +384,6 @@ def _partitioned_update(
     then thumb, index, middle, ring and little for the hand (joint space only). ``tempered``
     (the :class:`smc.TemperedUpdate` parameters) tempers inside each group.
     """
-    import smc
 
     groups = _partitions_param(partitions, model, state_space, "partitions")
     return smc.PartitionedUpdate(groups, tempered=_tempered_settings(tempered))
@@ -396,7 +403,6 @@ def _annealed_update(
     ``partitions: branches`` diffuses one branch per layer in turn (partitioned annealing,
     Deutscher & Reid 2005).
     """
-    import smc
 
     groups = _partitions_param(partitions, model, state_space, "partitions")
     return smc.AnnealedUpdate(layers, survival, diffusion, shrink, groups)
@@ -410,33 +416,34 @@ def _tempered_update(
     scale: float | None = None,
 ) -> Any:
     """Adaptive likelihood tempering with random-walk Metropolis moves inside a frame."""
-    import smc
 
     return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale)
 
 
 def _bootstrap() -> Any:
     """Propose from the prior (CONDENSATION)."""
-    import smc
 
     return smc.BootstrapProposal()
 
 
-def _likelihood_params() -> tuple[type, type]:
-    """Strict parameter models of the edge and silhouette terms, from their signatures."""
-    from experiments.registry import _params_model_from_signature
-    from hand.tracking.likelihoods import EdgeLikelihood, SilhouetteLikelihood
+#: ``params_model(factory, model_name) -> (model, injected names)``: the registry's builder
+#: of a strict parameter model from a factory's signature
+#: (:meth:`experiments.registry.Registry.params_model_from_signature`).
+ParamsModelBuilder = Callable[[Any, str], tuple[type[BaseModel], tuple[str, ...]]]
 
-    edge, _ = _params_model_from_signature(EdgeLikelihood, "EdgeParams")
-    sil, _ = _params_model_from_signature(SilhouetteLikelihood, "SilhouetteParams")
+
+def _likelihood_params(params_model: ParamsModelBuilder) -> tuple[type, type]:
+    """Strict parameter models of the edge and silhouette terms, from their signatures."""
+
+    edge, _ = params_model(EdgeLikelihood, "EdgeParams")
+    sil, _ = params_model(SilhouetteLikelihood, "SilhouetteParams")
     return edge, sil
 
 
-def _edge_silhouette_entry() -> tuple[Any, type]:
+def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]:
     """The combined likelihood's factory and its params model (nested, strict)."""
-    from pydantic import BaseModel, ConfigDict, Field
 
-    edge_model, sil_model = _likelihood_params()
+    edge_model, sil_model = _likelihood_params(params_model)
 
     class EdgeSilhouetteParams(BaseModel):
         """Parameters of the combined edge + silhouette likelihood."""
@@ -468,12 +475,6 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
         natural_prior: float,
     ) -> Any:
         """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space)."""
-        from hand.tracking.likelihoods import (
-            CombinedLikelihood,
-            EdgeLikelihood,
-            SilhouetteLikelihood,
-        )
-        from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())
         s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
@@ -495,14 +496,12 @@ def _edge_silhouette_entry() -> tuple[Any, type]:
 
 
 def _joint_twin(state_space: Any) -> Any:
-    from hand.tracking.state_space import StateSpace
 
     return StateSpace.joint_space(state_space.joint_names, pose=state_space.pose)
 
 
 def _resampler(cls_name: str) -> Any:
     def make() -> Any:
-        import smc
 
         return getattr(smc, cls_name)()
 
@@ -523,12 +522,11 @@ def register_builtins(registry: Any) -> None:
     add("proposal", "bootstrap", _bootstrap)
     add("proposal", "manifold", _manifold)
     add("proposal", "random_search", _random_search_proposal)
-    from hand.tracking.likelihoods import EdgeLikelihood, SilhouetteLikelihood
 
     add("likelihood", "edge", EdgeLikelihood)
     add("likelihood", "silhouette", SilhouetteLikelihood)
     if "edge_silhouette" not in registry._entries["likelihood"]:
-        factory, params = _edge_silhouette_entry()
+        factory, params = _edge_silhouette_entry(registry.params_model_from_signature)
         registry.register("likelihood", "edge_silhouette", factory, params_model=params,
                           inject=("model", "state_space", "motion_model"))  # fmt: skip
     add("prior", "heavy_tailed", _heavy_tailed)

@@ -47,6 +47,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, ValidationError, create_model
 
 from experiments.errors import RegistryError
+from experiments.plugins import register_builtins
 
 __all__ = [
     "ROLES",
@@ -344,6 +345,17 @@ class Registry:
             out[role] = rows
         return out
 
+    @staticmethod
+    def params_model_from_signature(
+        factory: Callable[..., Any], model_name: str
+    ) -> tuple[type[BaseModel], tuple[str, ...]]:
+        """A strict pydantic model of ``factory``'s keyword parameters, and the injected names.
+
+        The names in :data:`CONTEXT_NAMES` are injected by the runner, not read from the
+        file; the others become the model's fields (typed by the annotations).
+        """
+        return _params_model_from_signature(factory, model_name)
+
     # -- internals ----------------------------------------------------------------------
     @staticmethod
     def _check_role(role: str) -> None:
@@ -357,8 +369,6 @@ class Registry:
             return
         self._loaded = True
         if self._want_builtins:
-            from experiments.plugins import register_builtins
-
             register_builtins(self)
         if self._want_entry_points:
             self._load_entry_points()

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from experiments.config import ObjectConfig, RenderConfig
+from hand.model.synthetic import SyntheticRenderer, clutter_background
 
 __all__ = ["render_sequence", "render_rngs"]
 
@@ -25,8 +26,6 @@ def render_sequence(
     The background (``render.clutter`` shapes), the proportion mismatch and the sensor noise
     are drawn from ``render.seed`` alone, so a sequence is the same in every run.
     """
-    from hand.model.synthetic import SyntheticRenderer, clutter_background
-
     scene_rng, noise_rng = render_rngs(render.seed)
     shape = (render.height, render.width)
     background = clutter_background(shape, scene_rng, n_shapes=render.clutter)

@@ -1,8 +1,11 @@
 """One run: one method, one seed, on the experiment's sequence.
 
-:func:`run_single` builds the object model, the sequence (cached per process: every method
-sees the same frames), the method's state space and plug-ins (through the registry), runs
-:class:`smc.ParticleFilter` frame by frame, and measures the estimate against the truth
+:func:`run_single` takes the experiment's :class:`experiments.scene.Scene` (the object, its
+model, the motion model and the sequence; built once per process, every method sees the
+same frames), builds the method's state space and plug-ins (through the registry), runs
+:meth:`smc.ParticleFilter.run` over the sequence's observations (produced one frame at a
+time, each with its own memo; a per-frame callback records the spread, feeds the smoother
+and reports progress), and measures the estimate against the truth
 (:mod:`experiments.metrics`).
 
 Seeds: a run's filter seed is derived from the config alone,
@@ -12,33 +15,39 @@ any process, thread or machine, and methods sharing a seed number still draw ind
 
 from __future__ import annotations
 
-import copy
-import dataclasses
 import time
 import zlib
-from collections import OrderedDict
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
+import smc
 from experiments.config import ExperimentConfig, MethodConfig
 from experiments.errors import ExperimentError
 from experiments.io import format_csv
-from experiments.loading import config_hash
 from experiments.metrics import (
     fingertip_error_px,
     fingertips,
     joint_angle_error_deg,
-    loss_threshold_px,
     summarise_run,
 )
+from experiments.objects import load_motion_model
 from experiments.registry import Registry, default_registry
-from experiments.sequences import Sequence, build_object, load_sequence
+from experiments.scene import Scene, cached_scene
 from experiments.smoothing import SmoothedEstimate, make_smoother
+from hand.tracking.state_space import StateSpace
 
-__all__ = ["RunResult", "run_single", "derive_seed", "build_state_space", "build_filter"]
+__all__ = [
+    "RunResult",
+    "run_single",
+    "derive_seed",
+    "build_state_space",
+    "build_filter",
+    "load_motion_model",
+]
 
 
 def derive_seed(seed: int, method_name: str) -> np.random.SeedSequence:
@@ -146,76 +155,19 @@ class RunResult:
         }
 
 
-# -- per-process caches (config-determined, so safe to share between runs) -----------------
-_SEQUENCES: OrderedDict[str, Sequence] = OrderedDict()
-_MOTION: dict[str, Any] = {}
+def build_state_space(
+    method: MethodConfig, joint_names: tuple[str, ...], motion: Any
+) -> StateSpace:
+    """The method's :class:`hand.tracking.state_space.StateSpace`.
 
-
-def _cached_sequence(config: ExperimentConfig) -> Sequence:
-    key = config_hash(
-        {
-            "object": config.object.model_dump(mode="json"),
-            "sequence": config.sequence.model_dump(mode="json"),
-            "motion_model": config.motion_model.model_dump(mode="json"),
-        }
-    )
-    if key not in _SEQUENCES:
-        _SEQUENCES[key] = load_sequence(config)
-        while len(_SEQUENCES) > 2:
-            _SEQUENCES.popitem(last=False)
-    _SEQUENCES.move_to_end(key)
-    return _SEQUENCES[key]
-
-
-def _with_fresh_caches(sequence: Sequence) -> Sequence:
-    """The cached sequence with every observation's ``cache`` emptied, for one run.
-
-    Likelihoods memoise per-frame work in ``observation.cache``, and may choose how to
-    compute a value by what is memoised there (the edge response is read from a full
-    array when one is cached and summed directly otherwise: equal values, not equal bits).
-    Sharing the caches between runs would make a run's bits depend on the runs the same
-    process ran before it (a pool worker's or a Dask worker's history); each run starts
-    from the empty caches an observation is made with instead. The frames themselves are
-    shared, not copied.
+    ``motion`` (the natural-motion model) is used in the configuration space only.
     """
-    observations = []
-    for obs in sequence.observations:
-        if isinstance(getattr(obs, "cache", None), dict):
-            obs = copy.copy(obs)
-            try:
-                obs.cache = {}
-            except (AttributeError, dataclasses.FrozenInstanceError):
-                object.__setattr__(obs, "cache", {})
-        observations.append(obs)
-    return dataclasses.replace(sequence, observations=observations)
-
-
-def load_motion_model(config: ExperimentConfig) -> Any:
-    """The natural-motion model of ``config`` (the shipped one or a file), cached."""
-    mm = config.motion_model
-    key = mm.source + ":" + str(mm.path)
-    if key not in _MOTION:
-        from hand.motion.natural_motion import NaturalMotionModel
-
-        if mm.source == "shipped":
-            _MOTION[key] = NaturalMotionModel.default()
-        else:
-            from experiments.loading import resolve_package_path
-
-            _MOTION[key] = NaturalMotionModel.load(resolve_package_path(str(mm.path)))
-    return _MOTION[key]
-
-
-def build_state_space(method: MethodConfig, joint_names: tuple[str, ...], motion: Any) -> Any:
-    """The method's :class:`hand.tracking.state_space.StateSpace` (``motion`` in config space)."""
-    from hand.tracking.state_space import StateSpace
-
     if method.state_space == "joint":
         return StateSpace.joint_space(joint_names, pose=method.pose)
     if tuple(motion.joint_names) != tuple(joint_names):
         raise ExperimentError(
-            f"method {method.name!r}: state_space 'config' needs a natural-motion model over the "
-            f"object's joints; the model has {len(motion.joint_names)} joints "
+            f"method {method.name!r}: state_space 'configuration' needs a natural-motion model "
+            f"over the object's joints; the model has {len(motion.joint_names)} joints "
             f"{tuple(motion.joint_names)[:3]}..., the object {len(joint_names)}"
         )
     return StateSpace.from_motion_model(motion, pose=method.pose)
@@ -233,7 +185,7 @@ class _LazyContext(Mapping):
             self._values[key] = self._lazy.pop(key)()
         return self._values[key]
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter({**self._values, **self._lazy})
 
     def __len__(self) -> int:
@@ -241,36 +193,41 @@ class _LazyContext(Mapping):
 
 
 def build_filter(
-    config: ExperimentConfig,
+    scene: Scene,
     method: MethodConfig,
     seed: int,
-    sequence: Sequence,
-    model: Any,
-    spec: Any,
     registry: Registry | None = None,
-) -> tuple[Any, Any, dict[str, Any]]:
-    """The method's particle filter, its state space and the built plug-ins (by role)."""
-    import smc
+) -> tuple[smc.ParticleFilter, StateSpace, dict[str, Any]]:
+    """The method's particle filter, its state space and the built plug-ins (by role).
 
+    Parameters
+    ----------
+    scene
+        The experiment's scene (object, model, motion model, sequence).
+    method
+        The method.
+    seed
+        The run's seed number (the filter's seed is :func:`derive_seed`).
+    registry
+        The plug-in registry (default: the process-wide one).
+    """
     reg = registry or default_registry()
-    needs_motion = method.state_space == "config"
-    motion = load_motion_model(config) if needs_motion else None
-    space = build_state_space(method, tuple(model.joint_names), motion)
+    sequence = scene.sequence
+    motion = scene.motion_model if method.state_space == "configuration" else None
+    space = build_state_space(method, scene.joint_names, motion)
     init = space.from_render(sequence.initial_angles[None], sequence.initial_pose[None])[0]
-    ctx = _LazyContext(
-        {
-            "state_space": space,
-            "model": model,
-            "articulated_model": model,
-            "spec": spec,
-            "image_shape": sequence.image_shape,
-            "initial_state": init,
-            "dim": space.dim,
-        },
-        {} if motion is not None else {"motion_model": lambda: load_motion_model(config)},
-    )
+    values: dict[str, Any] = {
+        "state_space": space,
+        "model": scene.model,
+        "articulated_model": scene.model,
+        "spec": scene.spec,
+        "image_shape": sequence.image_shape,
+        "initial_state": init,
+        "dim": space.dim,
+    }
     if motion is not None:
-        ctx._values["motion_model"] = motion
+        values["motion_model"] = motion
+    ctx = _LazyContext(values, {} if motion is not None else {"motion_model": _loader(scene)})
     plugins = {
         role: reg.build(role, getattr(method, role).name, getattr(method, role).params, ctx)
         for role in ("initial", "prior", "proposal", "likelihood", "resampler", "update")
@@ -290,11 +247,17 @@ def build_filter(
     return pf, space, plugins
 
 
+def _loader(scene: Scene) -> Callable[[], Any]:
+    """The scene's motion model, loaded when a plug-in asks for it."""
+    return lambda: scene.motion_model
+
+
 def run_single(
     config: ExperimentConfig,
     progress: str | None = None,
     registry: Registry | None = None,
     on_frame: Callable[[int, int], None] | None = None,
+    scene: Scene | None = None,
 ) -> RunResult:
     """Run the single method and seed of ``config``.
 
@@ -310,6 +273,9 @@ def run_single(
     on_frame
         Called as ``on_frame(frames_done, n_frames)`` after every frame (progress reports
         from worker processes).
+    scene
+        The experiment's scene (default: :func:`experiments.scene.cached_scene` of
+        ``config``).
 
     Returns
     -------
@@ -322,56 +288,38 @@ def run_single(
         )
     method, seed = config.methods[0], config.seeds[0]
     t0 = time.perf_counter()
-    spec, model, hand_length = build_object(config.object)
-    sequence = _with_fresh_caches(_cached_sequence(config))
+    scene = cached_scene(config) if scene is None else scene
+    sequence, model = scene.sequence, scene.model
     t_seq = time.perf_counter() - t0
-    pf, space, plugins = build_filter(config, method, seed, sequence, model, spec, registry)
+    pf, space, plugins = build_filter(scene, method, seed, registry)
     smoother = make_smoother(method, plugins["prior"], seed)  # None unless methods[i].smoother
-    centred = [p for p in (plugins["prior"], plugins["proposal"]) if hasattr(p, "set_center")]
 
     T = sequence.n_frames
-    means = np.empty((T, space.dim))
     n_joints = len(model.joint_names)
     spread = np.empty((T, n_joints))
-    ess = np.empty(T)
-    resampled = np.zeros(T, dtype=bool)
-    dlogz = np.empty(T)
-    evals = np.zeros(T, dtype=np.int64)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    bar = tqdm(total=T, desc=progress, unit="frame", leave=False) if progress else None
 
-        bar = tqdm(total=T, desc=progress, unit="frame", leave=False)
+    def after_frame(t: int, particles: smc.ParticleSet, _: smc.FrameDiagnostics) -> None:
+        if smoother is not None:
+            smoother.push(particles)
+        spread[t] = _joint_spread(space, particles, n_joints)
+        if bar is not None:
+            bar.update(1)
+        if on_frame is not None:
+            on_frame(t + 1, T)
+
     t1 = time.perf_counter()
     try:
-        for t in range(T):
-            for p in centred:
-                p.set_center(means[t - 1] if t > 0 else None)
-            step = pf.step(sequence.observations[t])
-            # this run's copy of the frame's memo (silhouette blur, padded edge map) is not
-            # read again: dropping it keeps a run's memory flat in the number of frames
-            cache = getattr(sequence.observations[t], "cache", None)
-            if isinstance(cache, dict):
-                cache.clear()
-            means[t] = pf.particles.mean
-            if smoother is not None:
-                smoother.push(pf.particles)
-            spread[t] = _joint_spread(space, pf.particles, n_joints)
-            ess[t] = step.ess
-            resampled[t] = bool(step.resampled)
-            dlogz[t] = step.log_evidence_increment
-            evals[t] = step.n_likelihood_evals
-            if bar is not None:
-                bar.update(1)
-            if on_frame is not None:
-                on_frame(t + 1, T)
+        # recentred plug-ins (random search) follow the previous weighted mean: the
+        # filter calls their recenter() before every frame (smc.interfaces.Recentred)
+        res = pf.run(sequence.run_observations(), callback=after_frame)
     finally:
         if bar is not None:
             bar.close()
     t_filter = time.perf_counter() - t1
     smoothed = smoother.finish(space, model, sequence) if smoother is not None else None
 
-    est_angles, est_pose = space.to_render(means)
+    est_angles, est_pose = space.to_render(res.means)
     joint_err = np.full(T, np.nan)
     tip_err = np.full(T, np.nan)
     if sequence.truth_angles is not None:
@@ -381,30 +329,19 @@ def run_single(
                 fingertips(model, est_angles, est_pose),
                 fingertips(model, sequence.truth_angles, sequence.truth_pose),
             )
-    hl_px = hand_length * sequence.scale
+    seq_info = scene.sequence_info(config)
+    hl_px = seq_info["hand_length_px"]
     m = config.metrics
+    evals = res.n_likelihood_evals
     summary = summarise_run(
         joint_err, tip_err, t_filter, method.n_particles, hl_px, m.lost_fraction, m.lost_run,
-        ess=ess,
+        ess=res.ess,
     )  # fmt: skip
     # the budget trackers are compared at: likelihood evaluations per frame (MCMC moves and
     # partial likelihoods count), frame 0 excluded (its initialisation is a plain weighting)
     summary["evals_per_frame"] = float(evals[1:].mean()) if T > 1 else float(evals[0])
     if smoothed is not None:
         summary.update(smoothed.summary())
-    seq_info = {
-        "name": sequence.name,
-        "source": config.sequence.source,
-        "n_frames": T,
-        "hand_length_px": hl_px,
-        "threshold_px": loss_threshold_px(hl_px, m.lost_fraction),
-        "lost_fraction": m.lost_fraction,
-        "lost_run": m.lost_run,
-        "has_truth": sequence.truth_angles is not None,
-        "has_tip_truth": sequence.truth_pose is not None,
-        "n_clipped": int(getattr(sequence, "n_clipped", 0)),
-        "notes": list(getattr(sequence, "notes", ())),
-    }
     return RunResult(
         method=method.name,
         seed=seed,
@@ -418,9 +355,9 @@ def run_single(
         joint_names=tuple(model.joint_names),
         joint_error=joint_err,
         tip_error=tip_err,
-        ess=ess,
-        resampled=resampled,
-        log_evidence_increments=dlogz,
+        ess=res.ess,
+        resampled=res.resampled,
+        log_evidence_increments=res.log_evidence_increments,
         summary=summary,
         timing={"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0,
                 **({"smoother_s": smoothed.seconds} if smoothed is not None else {})},

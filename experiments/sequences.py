@@ -23,19 +23,27 @@ Whatever the source, the tracker only sees what the observation pipeline
 
 from __future__ import annotations
 
+import copy
 import csv
+import dataclasses
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import imageio.v3 as iio
 import numpy as np
 
-from experiments.config import ExperimentConfig, ObjectConfig, SequenceConfig
+from experiments.config import ExperimentConfig, SequenceConfig
 from experiments.errors import SequenceError
 from experiments.loading import resolve_package_path
+from experiments.objects import build_object, load_motion_model
+from experiments.rendering import render_sequence
+from hand.model.observation import ObservationPipeline
+from hand.motion.synthetic import generate_natural_motion
 
 __all__ = [
-    "Sequence",
+    "FrameSequence",
     "build_object",
     "read_trajectory",
     "check_limits",
@@ -56,8 +64,11 @@ IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".ti
 
 
 @dataclass
-class Sequence:
+class FrameSequence:
     """Frames, their observations and (when known) the ground truth.
+
+    The observations held here are shared by every run of the process and never handed
+    to a likelihood: a run iterates :meth:`run_observations`, copies with their own memo.
 
     Attributes
     ----------
@@ -103,33 +114,35 @@ class Sequence:
         p = self.initial_pose
         return float(p[3]) if p.shape[0] == 4 else 1.0
 
+    def run_observations(self) -> Iterator[Any]:
+        """The observations of one run, frame by frame, each with an empty ``cache``.
 
-def build_object(obj: ObjectConfig) -> tuple[Any, Any, float]:
-    """The object's spec, its :class:`hand.model.kinematics.ArticulatedModel` and its length (px).
+        Likelihoods memoise per-frame work in ``observation.cache`` (an edge table, a
+        padded edge map), and may choose how to compute a value by what is memoised there
+        (equal values, not equal bits), so a run must start from the empty memo an
+        observation is made with, whatever ran before it in the process. Each frame is a
+        shallow copy (the edge and silhouette maps are shared, not copied) whose memo is
+        dropped when the next frame is asked for: a run holds one frame's memo at a time,
+        and the shared observations hold none.
+        """
+        for obs in self.observations:
+            run_obs = _with_empty_cache(obs)
+            yield run_obs
+            cache = getattr(run_obs, "cache", None)
+            if isinstance(cache, dict):
+                cache.clear()
 
-    The length is the hand length HL for the hand; for another spec, the largest distance
-    from the model origin to an end effector's tip at zero joint angles (the loss threshold
-    of the metrics is a fraction of it).
-    """
-    from hand.model.kinematics import ArticulatedModel
 
-    if obj.kind == "hand":
-        from hand.model.cardboard import cardboard_hand
-
-        spec = cardboard_hand(hand_length=obj.hand_length, hand_breadth=obj.hand_breadth)
-        model = ArticulatedModel(spec)
-        return spec, model, float(obj.hand_length)
-    from hand.model.spec import load_spec
-
-    spec = load_spec(resolve_package_path(str(obj.path)))
-    model = ArticulatedModel(spec)
-    if not model.end_effectors:
-        raise SequenceError(
-            f"object spec {obj.path}: field 'end_effectors' is empty; the metrics need them"
-        )
-    proj = model.project(np.zeros((1, len(model.joint_names))), np.zeros((1, 2)))
-    tips = np.asarray(proj.end_effector_tips)[0]
-    return spec, model, float(np.linalg.norm(tips, axis=1).max())
+def _with_empty_cache(obs: Any) -> Any:
+    """A shallow copy of ``obs`` with an empty ``cache`` (``obs`` itself without one)."""
+    if not isinstance(getattr(obs, "cache", None), dict):
+        return obs
+    obs = copy.copy(obs)
+    try:
+        obs.cache = {}
+    except (AttributeError, dataclasses.FrozenInstanceError):
+        object.__setattr__(obs, "cache", {})
+    return obs
 
 
 def read_trajectory(path: str | Path, joint_names: tuple[str, ...]) -> np.ndarray:
@@ -281,8 +294,6 @@ def read_frames(path: str | Path) -> np.ndarray:
     SequenceError
         When nothing readable is there, or frames differ in size.
     """
-    import imageio.v3 as iio
-
     p = resolve_package_path(str(path)) if str(path).startswith("package://") else Path(path)
     if not p.exists():
         raise SequenceError(f"frames {p}: no such folder or video file")
@@ -356,22 +367,22 @@ def _initial_angles(seq: SequenceConfig, joint_names: tuple[str, ...]) -> np.nda
     return np.array([float(ip.joint_angles.get(n, 0.0)) for n in joint_names])
 
 
-def _synthetic_angles(config: ExperimentConfig, joint_names: tuple[str, ...]) -> np.ndarray:
-    from hand.motion.synthetic import generate_natural_motion
-
+def _synthetic_angles(
+    config: ExperimentConfig, motion: Callable[[], Any] | Any
+) -> np.ndarray:
+    """The generator's joint angles; ``motion`` is the natural-motion model (or a loader)."""
     seq = config.sequence
     if config.object.kind != "hand":
         raise SequenceError("sequence.source 'synthetic' generates hand motion; object.kind must "
                             "be 'hand' (use a trajectory CSV for other objects)")  # fmt: skip
-    from experiments.runner import load_motion_model
-
+    model = motion() if callable(motion) else motion
     n = seq.start_frame + seq.stride * int(seq.n_frames or 1)
     rng = np.random.default_rng(np.random.SeedSequence([seq.seed, 0x5E0]))
     try:
-        motion = generate_natural_motion(load_motion_model(config), n, rng, **seq.generator)
+        generated = generate_natural_motion(model, n, rng, **seq.generator)
     except TypeError as err:  # an unknown generator parameter
         raise SequenceError(f"sequence.generator: {err}") from None
-    return np.asarray(motion.angles, dtype=float)
+    return np.asarray(generated.angles, dtype=float)
 
 
 def _limited(
@@ -383,7 +394,7 @@ def _limited(
 
 
 def _trajectory_inputs(
-    config: ExperimentConfig, model: Any
+    config: ExperimentConfig, model: Any, motion: Callable[[], Any] | Any = None
 ) -> tuple[np.ndarray, str, int, list[str]]:
     """The selected joint angles of a synthetic or trajectory sequence, its name, clips, notes."""
     seq = config.sequence
@@ -395,7 +406,9 @@ def _trajectory_inputs(
         angles, n_clipped = _limited(angles, model, f"trajectory {seq.path}", seq)
         name = Path(str(seq.path)).stem
     else:
-        angles = _synthetic_angles(config, names)
+        angles = _synthetic_angles(
+            config, motion if motion is not None else (lambda: load_motion_model(config))
+        )
         name = f"synthetic-{seq.seed}"
     idx = _select(angles.shape[0], seq, notes)
     return angles[idx], name, n_clipped, notes
@@ -496,19 +509,33 @@ def _no_hand_note(observations: list[Any], segmentation: str | None) -> list[str
     ]
 
 
-def load_sequence(config: ExperimentConfig) -> Sequence:
+def load_sequence(
+    config: ExperimentConfig,
+    spec: Any = None,
+    model: Any = None,
+    motion: Callable[[], Any] | Any = None,
+) -> FrameSequence:
     """Build the sequence of ``config``: frames, observations and ground truth.
+
+    Parameters
+    ----------
+    config
+        The experiment.
+    spec, model
+        The object's spec and articulated model (built from ``config.object`` when not
+        given, see :func:`experiments.objects.build_object`).
+    motion
+        The natural-motion model, or a callable returning it (a synthetic sequence's
+        generator; loaded from ``config.motion_model`` when not given).
 
     Raises
     ------
     SequenceError
         For unreadable or malformed inputs (the message names the file and field).
     """
-    from experiments.rendering import render_sequence
-    from hand.model.observation import ObservationPipeline
-
     seq = config.sequence
-    spec, model, _ = build_object(config.object)
+    if spec is None or model is None:
+        spec, model, _ = build_object(config.object)
     names = tuple(model.joint_names)
     pipeline = ObservationPipeline(**seq.observation)
     if seq.source == "frames":
@@ -520,18 +547,18 @@ def load_sequence(config: ExperimentConfig) -> Sequence:
         notes = [*notes, *_no_hand_note(observations, pipeline.segmentation)]
         name = Path(str(seq.path)).stem
         # real frames: the true translation is unknown, so only the joint error is measured
-        return Sequence(
+        return FrameSequence(
             name, images, observations, truth, None, init_angles, init_pose,
             tuple(images.shape[1:3]), n_clipped, notes,
         )  # fmt: skip
-    angles, name, n_clipped, notes = _trajectory_inputs(config, model)
+    angles, name, n_clipped, notes = _trajectory_inputs(config, model, motion)
     r = seq.render
     start = r.start if r.start is not None else (r.width / 2.0, r.height / 2.0)
     poses = drift_path(angles.shape[0], start, r.drift_px, r.max_offset_px, r.seed)
     images = render_sequence(config.object, spec, angles, poses, r)
     observations = [pipeline.process(im) for im in images]
     notes = [*notes, *_no_hand_note(observations, pipeline.segmentation)]
-    return Sequence(
+    return FrameSequence(
         name, images, observations, angles, poses, angles[0].copy(), poses[0].copy(),
         (r.height, r.width), n_clipped, notes,
     )  # fmt: skip

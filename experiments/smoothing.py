@@ -81,8 +81,9 @@ class RunSmoother:
         The method's name and prior's name (for messages): ``(method_name, prior_name)``.
     prior
         The built transition prior; it needs the pairwise ``log_density``, and must not be
-        re-centred every frame (``set_center``): such a prior's density is not a function
-        of the previous state alone, so there is nothing to smooth with.
+        re-centred every frame (``recenter``, :class:`smc.interfaces.Recentred`): such a
+        prior's density is not a function of the previous state alone, so there is nothing
+        to smooth with.
     seed
         The run's seed (the generator is :func:`smoother_seed`).
 
@@ -97,10 +98,10 @@ class RunSmoother:
 
         name, prior_name = method
         where = f"method {name!r}: smoother"
-        if callable(getattr(prior, "set_center", None)):
+        if callable(getattr(prior, "recenter", None)):
             raise ExperimentError(
                 f"{where}: prior {prior_name!r} is re-centred on the previous estimate every "
-                "frame (set_center), so its transition density is not a function of the "
+                "frame (recenter), so its transition density is not a function of the "
                 "previous state and smoothing is not defined; remove the method's smoother "
                 "or use a prior such as gaussian_ax"
             )

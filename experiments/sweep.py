@@ -43,6 +43,7 @@ from typing import Any
 
 import yaml
 
+from experiments import runner
 from experiments.config import ExperimentConfig
 from experiments.errors import ConfigError
 from experiments.io import atomic_write_text, read_json, write_json
@@ -228,8 +229,6 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dic
     receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars. The run
     executes with one BLAS thread (:func:`single_blas_thread`), in every executor.
     """
-    from experiments.runner import run_single
-
     head = {"key": spec.key, "method": spec.method, "seed": spec.seed, "point": spec.point}
     t0 = time.perf_counter()
     on_frame = None
@@ -243,7 +242,8 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dic
     try:
         cfg = config_from_dict(spec.config, f"run {spec.key}")
         with single_blas_thread():
-            result = run_single(cfg, progress=spec.label() if progress else None, on_frame=on_frame)
+            label = spec.label() if progress else None
+            result = runner.run_single(cfg, progress=label, on_frame=on_frame)
     except Exception as exc:  # recorded, the sweep goes on
         return {
             **head,

@@ -6,9 +6,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import imageio.v3 as iio
 import numpy as np
 
+from experiments.animation import overlay_frames, write_gif
 from experiments.errors import ConfigError
+from experiments.io import atomic_path, atomic_write_text, format_csv
+from experiments.loading import config_from_dict
+from experiments.scene import build_scene
 
 __all__ = ["learn_model", "render_trajectory"]
 
@@ -116,13 +121,6 @@ def render_trajectory(
     list of pathlib.Path
         The files written.
     """
-    import imageio.v3 as iio
-
-    from experiments.animation import overlay_frames, write_gif
-    from experiments.io import atomic_path, atomic_write_text, format_csv
-    from experiments.loading import config_from_dict
-    from experiments.sequences import build_object, load_sequence
-
     base = {
         "name": "render",
         "sequence": {"source": "trajectory", "path": _trajectory_path(trajectory)},
@@ -135,8 +133,8 @@ def render_trajectory(
     if bad:
         raise ConfigError(f"render --set accepts sequence.* and object.* keys only, got {bad}")
     cfg = config_from_dict(base, "handsmc render", overrides)
-    spec, model, _ = build_object(cfg.object)
-    seq = load_sequence(cfg)
+    scene = build_scene(cfg)
+    model, seq = scene.model, scene.sequence
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = [write_gif(out / "frames.gif", list(seq.images))]

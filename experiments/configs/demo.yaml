@@ -28,7 +28,8 @@ sequence:
     seed: 0
 seeds: [0]
 metrics: {lost_fraction: 0.1, lost_run: 10}
-# Every method's likelihood is `edge_silhouette` at its defaults (hand/tracking/likelihoods.py): the
+# Every method's likelihood is `edge_silhouette` at its defaults (hand/tracking/edge.py and
+# hand/tracking/silhouette.py): the
 # edge term as a likelihood ratio against Poisson clutter (form: ratio, detection 0.9, the
 # clutter density estimated per frame from its edge pixels, clutter: auto) plus the
 # per-pixel symmetric difference with the segmented silhouette (mode: pixels, pixel_cost

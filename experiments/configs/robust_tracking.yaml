@@ -49,7 +49,7 @@ methods:
     n_particles: 5000
     ess_threshold: 1.0
   - name: random_search_kd
-    state_space: config
+    state_space: configuration
     prior: {name: random_search, params: {joint_sigma: 5.0, sigma_translation_px: 3.0}}
     proposal: bootstrap
     likelihood: edge_silhouette
@@ -66,7 +66,7 @@ methods:
     n_particles: 5000
     ess_threshold: 1.0
   - name: condensation_kd
-    state_space: config
+    state_space: configuration
     prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
     proposal: bootstrap
     likelihood: edge_silhouette
@@ -76,7 +76,7 @@ methods:
   # The paper's sampler: hypotheses along the manifolds between basis configurations,
   # weighted by the marginal (mixture) weights of eq. 9, done right.
   - name: manifold_is
-    state_space: config
+    state_space: configuration
     prior: {name: gaussian_ax, params: {sigma_deg: 3.0, sigma_translation_px: 2.0}}
     proposal:
       name: manifold
@@ -88,7 +88,7 @@ methods:
   # ---- the recommended tracker: the best measured at <= 3000 likelihood evaluations per
   # frame in docs/results.md (the settings of tempered_kd, which was best in the first run)
   - name: recommended
-    state_space: config
+    state_space: configuration
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
@@ -123,7 +123,7 @@ methods:
     n_particles: 250
     ess_threshold: 1.0
   - name: tempered_kd
-    state_space: config
+    state_space: configuration
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
@@ -131,7 +131,7 @@ methods:
     ess_threshold: 1.0
   # ---- the paper's manifold proposal with the soft prior and heavy-tailed dynamics
   - name: manifold_tempered
-    state_space: config
+    state_space: configuration
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     proposal:
       name: manifold
@@ -141,7 +141,7 @@ methods:
     n_particles: 150
     ess_threshold: 1.0
   - name: manifold_natural
-    state_space: config
+    state_space: configuration
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     proposal:
       name: manifold

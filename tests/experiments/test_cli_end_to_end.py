@@ -17,7 +17,7 @@ def test_run_writes_everything_and_reproduces_from_its_config(tiny_dir, capsys):
     out = tiny_dir / "out"
     assert main(["run", str(tiny_dir / "tiny.yaml"), "--out", str(out), "--quiet"]) == 0
     printed = capsys.readouterr().out
-    assert "| cond | joint | 16 |" in printed and "| man | config | 8 |" in printed
+    assert "| cond | joint | 16 |" in printed and "| man | configuration | 8 |" in printed
 
     for name in ("config.yaml", "summary.json", "report.md", "error_vs_frame.png",
                  "ess_per_frame.png", "cond/frames.csv", "man/frames.csv"):  # fmt: skip

@@ -82,7 +82,7 @@ MALFORMED = [
      ["exp.yaml:13", "methods[0].n_particles", "valid integer", "'many'"]),
     ("n_particles: 20", "n_particles: 0", ["methods[1].n_particles", "greater than or equal to 1"]),
     ("state_space: joint", "state_space: latent",
-     ["methods[0].state_space", "'joint' or 'config'", "'latent'"]),
+     ["methods[0].state_space", "'joint' or 'configuration'", "'latent'"]),
     ("proposal: bootstrap", "proposal: bootstrp",
      ["methods[0].proposal", "unknown proposal 'bootstrp'", "bootstrap, manifold, random_search",
       "import path"]),
@@ -203,7 +203,7 @@ def test_shipped_configs_are_valid():
     assert by["random_search_20d"].n_particles == 5000
     assert by["random_search_20d"].state_space == "joint"
     assert by["random_search_kd"].n_particles == 5000
-    assert by["random_search_kd"].state_space == "config"
+    assert by["random_search_kd"].state_space == "configuration"
     assert by["condensation_20d"].n_particles == 5000
     assert by["condensation_20d"].proposal.name == "bootstrap"
     assert by["condensation_20d"].ess_threshold == 1.0
@@ -213,3 +213,11 @@ def test_shipped_configs_are_valid():
     assert by["manifold_is"].weighting == "marginal"
     assert len(paper.seeds) >= 3
     assert yaml.safe_load(dump_config(paper))["methods"][0]["name"] == "random_search_20d"
+
+
+def test_state_space_config_is_an_alias_of_configuration():
+    from experiments.config import MethodConfig
+
+    old = MethodConfig(name="m", state_space="config", prior="gaussian_ax", likelihood="edge",
+                       n_particles=5)  # fmt: skip
+    assert old.state_space == "configuration"
