@@ -8,7 +8,7 @@ precomputation (the edge tables) is timed too.
 
 Next to it, in the same run: the same step with the likelihood replaced by its
 straightforward per-hypothesis Python implementation
-(``CombinedLikelihood.log_likelihood_reference``), timed on a subset of hypotheses and
+(:func:`hand.testing.log_likelihood_reference`), timed on a subset of hypotheses and
 scaled per hypothesis; and the largest difference of the two log likelihoods.
 
 Usage::
@@ -46,7 +46,7 @@ Profile of one likelihood call at N = 3000 (cProfile, 5 calls, ms per call):
 ==========================================  ======  ==========================  =====
 before (numpy)                              ms      after (hand.tracking._kernels)       ms
 ==========================================  ======  ==========================  =====
-coverage (``covered`` + list comps,         79      ``covered_kernel``          15
+occlusion (``covered`` + list comps,        79      ``occlusion_kernel``        15
 ``_fraction_range``, clips, pairs)
 projection (``project``, batched matmul)    24      ``project_kernel`` + wrap   3.4
 edge term (response table build, gathers,   ~45     ``edge_kernel``             9.4
@@ -84,9 +84,12 @@ from hand.model.observation import ObservationPipeline  # noqa: E402
 from hand.model.synthetic import SyntheticRenderer  # noqa: E402
 from hand.motion.fixtures import DEMO_FIXTURE, load_fixture_trajectory  # noqa: E402
 from hand.motion.natural_motion import NaturalMotionModel  # noqa: E402
-from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood  # noqa: E402
+from hand.testing import log_likelihood_reference  # noqa: E402
+from hand.tracking.combined import CombinedLikelihood  # noqa: E402
+from hand.tracking.edge import EdgeLikelihood  # noqa: E402
 from hand.tracking.priors import GaussianAXPrior  # noqa: E402
 from hand.tracking.proposals import ManifoldProposal  # noqa: E402
+from hand.tracking.silhouette import SilhouetteLikelihood  # noqa: E402
 from hand.tracking.state_space import StateSpace  # noqa: E402
 
 POSE = np.array([160.0, 125.0])
@@ -178,7 +181,7 @@ def run(sizes: list[int], steps: int, ref_subset: int, marginal_sizes: list[int]
     ref_times = []
     for _ in range(3):  # the fastest of 3 repeats, as for the fast path
         t0 = time.perf_counter()
-        ref = lik.log_likelihood_reference(sub, obs)
+        ref = log_likelihood_reference(lik, sub, obs)
         ref_times.append(time.perf_counter() - t0)
     ref_per_hyp = float(np.min(ref_times)) / ref_subset
     max_diff = float(np.max(np.abs(fast - ref)))

@@ -43,11 +43,13 @@ from hand.motion.trajectory import (
     read_trajectory_csv,
     write_trajectory_csv,
 )
-from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import Partitions, branch_partitions
 from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
 from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
+from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.state_space import StateSpace
 
 __all__ = [

@@ -29,8 +29,10 @@ from hand.model.observation import ObservationPipeline
 from hand.model.overlay import overlay_sequence, save_gif
 from hand.model.spec import load_spec
 from hand.model.synthetic import SyntheticRenderer, clutter_background
-from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.priors import GaussianAXPrior
+from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.state_space import StateSpace
 
 spec = load_spec("figure2d")  # a shipped spec by name, or any YAML file path

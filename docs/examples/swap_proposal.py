@@ -31,9 +31,11 @@ from hand.model.observation import ObservationPipeline
 from hand.model.synthetic import SyntheticRenderer, clutter_background
 from hand.motion.fixtures import load_fixture_trajectory
 from hand.motion.natural_motion import NaturalMotionModel
-from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.priors import GaussianAXPrior
 from hand.tracking.proposals import ManifoldProposal
+from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.state_space import StateSpace
 
 # One sequence: real recorded finger motion, rendered over clutter with sensor noise.

@@ -1,8 +1,9 @@
-"""Compiled (numba) loops of the projection and the edge / silhouette likelihoods.
+"""Compiled (numba) loops of the projection, the occlusion and the edge / silhouette terms.
 
-One implementation per kernel; the numpy-facing wrappers live in :mod:`hand.model.kinematics` and
-:mod:`hand.tracking.likelihoods`, and the per-hypothesis Python references there (``*_reference``)
-share no code with these loops, only the definitions. Every kernel loops over hypotheses in
+One implementation per kernel; the numpy-facing wrappers live in :mod:`hand.model.kinematics`,
+:mod:`hand.tracking.occlusion`, :mod:`hand.tracking.edge` and :mod:`hand.tracking.silhouette`,
+and the per-hypothesis Python references (:mod:`hand.testing`) share no code with these
+loops, only the definitions. Every kernel loops over hypotheses in
 the outer loop and keeps one hypothesis' geometry (a few kB) in registers and cache, so the
 cost grows with the number of sample points and overlapping patch pairs, not with
 temporaries. All kernels are compiled once per installation (``cache=True``), IEEE
@@ -69,7 +70,7 @@ def project_kernel(
                         )
             for jt in range(jstart[i], jstart[i + 1]):
                 # R @ (I + sin K + (1 - cos) K^2): Rodrigues
-                s, c1 = sin_t[p, jcol[jt]], 1.0 - cos_t[p, jcol[jt]]
+                sin_j, one_minus_cos = sin_t[p, jcol[jt]], 1.0 - cos_t[p, jcol[jt]]
                 for a in range(3):
                     for b in range(3):
                         rk[a, b] = (
@@ -84,22 +85,22 @@ def project_kernel(
                         )
                 for a in range(3):
                     for b in range(3):
-                        r[a, b] = r[a, b] + s * rk[a, b] + c1 * rk2[a, b]
+                        r[a, b] = r[a, b] + sin_j * rk[a, b] + one_minus_cos * rk2[a, b]
             for a in range(3):
                 frames[i, a, 0] = r[a, 0]
                 frames[i, a, 1] = r[a, 1]
                 frames[i, a, 2] = r[a, 2]
-            hb, ht, ln = half_base[i], half_tip[i], length[i]
+            half_b, half_t, link_length = half_base[i], half_tip[i], length[i]
             for a in range(3):
                 base = bases[i, a]
-                tip = base + ln * r[a, 0]
+                tip = base + link_length * r[a, 0]
                 v = r[a, 1]
                 pts[0, a] = base
                 pts[1, a] = tip
-                pts[2, a] = base + hb * v
-                pts[3, a] = base - hb * v
-                pts[4, a] = tip - ht * v
-                pts[5, a] = tip + ht * v
+                pts[2, a] = base + half_b * v
+                pts[3, a] = base - half_b * v
+                pts[4, a] = tip - half_t * v
+                pts[5, a] = tip + half_t * v
             # model (u, v, w) -> image: x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
             for c in range(6):
                 pu, pv = pts[c, 0], pts[c, 1]
@@ -116,7 +117,7 @@ def project_kernel(
     return quads, base_img, tip_img, depth, facing
 
 
-# ----------------------------------------------------------------------------- coverage
+# ----------------------------------------------------------------------------- occlusion
 # Helpers take scalars only: an array argument of a compiled call costs reference counting
 # on every call, which in the inner loops here would cost more than the arithmetic.
 @_jit
@@ -133,20 +134,20 @@ def _boxes(quads, p, box):
 
 
 @_jit
-def _owns(d, d2, l, l2):
-    """Link ``l2`` (depth ``d2``) owns pixels over ``l`` (depth ``d``): nearer, or as near
-    and later."""
-    return d2 > d or (d2 == d and l2 > l)
+def _occludes(depth, other_depth, l, l2):
+    """Link ``l2`` (depth ``other_depth``) occludes ``l`` (depth ``depth``): nearer, or as
+    near and later."""
+    return other_depth > depth or (other_depth == depth and l2 > l)
 
 
 @_jit
-def _meet(ax0, ax1, ay0, ay1, bx0, bx1, by0, by1):
+def _boxes_meet(ax0, ax1, ay0, ay1, bx0, bx1, by0, by1):
     return ax0 <= bx1 and bx0 <= ax1 and ay0 <= by1 and by0 <= ay1
 
 
 @_jit
-def covering_pairs_kernel(quads, depth):
-    """``meet (L, L, N)`` bool: link ``l2`` owns pixels over ``l`` and their boxes meet."""
+def occluding_pairs_kernel(quads, depth):
+    """``meet (L, L, N)`` bool: link ``l2`` occludes ``l`` and their boxes meet."""
     n, n_links = quads.shape[0], quads.shape[1]
     meet = np.zeros((n_links, n_links, n), dtype=np.bool_)
     box = np.empty((n_links, 4))
@@ -154,8 +155,8 @@ def covering_pairs_kernel(quads, depth):
         _boxes(quads, p, box)
         for l in range(n_links):
             for l2 in range(n_links):
-                if l2 != l and _owns(depth[p, l], depth[p, l2], l, l2):
-                    meet[l, l2, p] = _meet(
+                if l2 != l and _occludes(depth[p, l], depth[p, l2], l, l2):
+                    meet[l, l2, p] = _boxes_meet(
                         box[l, 0], box[l, 1], box[l, 2], box[l, 3],
                         box[l2, 0], box[l2, 1], box[l2, 2], box[l2, 3],
                     )  # fmt: skip
@@ -164,36 +165,36 @@ def covering_pairs_kernel(quads, depth):
 
 @_jit
 def _dot4(w0, w1, w2, w3, k0, k1, k2, k3):
-    """``((w0 k0 + w1 k1) + w2 k2) + w3 k3``. With weights of 0 and 1 this equals the sum of
-    the nonzero terms in corner order (``k * 1`` is exact; adding a zero changes nothing but
-    the sign of a zero result, which no bound below depends on)."""
+    """The weighted sum ``w0 k0 + w1 k1 + w2 k2 + w3 k3``, in corner order."""
     return ((w0 * k0 + w1 * k1) + w2 * k2) + w3 * k3
 
 
 @_jit
-def covered_kernel(
-    quads, depth, aw, bw, line_set, line_row, set_offset, set_lines, set_per, convex,
-    sparse, sp_i, sp_w,
+def occlusion_kernel(
+    quads, depth, a_weights, b_weights, line_set, line_row, set_offset, set_lines, set_per,
+    convex, sparse, sparse_corner, sparse_weight,
 ):  # fmt: skip
-    """Coverage of line-organised point sets (see ``ProjectedStates.covered``).
+    """Occlusion of line-organised point sets (see ``ProjectedStates.occluded_points``).
 
-    Lines ``j`` (all sets concatenated) have end weights ``aw[j], bw[j] (4,)`` (``convex``:
-    all of them non-negative, none all zero); line ``j`` is row ``line_row[j]`` of set
-    ``line_set[j]``, whose flat ``(N, L, n_lines, n_per)`` bool block starts at
+    Lines ``j`` (all sets concatenated) have end weights ``a_weights[j], b_weights[j] (4,)``
+    (``convex``: all of them non-negative, none all zero); line ``j`` is row ``line_row[j]``
+    of set ``line_set[j]``, whose flat ``(N, L, n_lines, n_per)`` bool block starts at
     ``set_offset[s]`` of the returned buffer. ``sparse``: every end has at most two nonzero
-    weights, ``sp_w[j, 0:2]`` at corners ``sp_i[j, 0:2]`` (the a end; 2:4 the b end), the
-    second 0 where there is one, so ``w0 k0 + w1 k1`` is the sum of the nonzero terms.
+    weights, ``sparse_weight[j, 0:2]`` at corners ``sparse_corner[j, 0:2]`` (the a end; 2:4
+    the b end), the second 0 where there is one, so ``w0 k0 + w1 k1`` is the sum of the
+    nonzero terms.
     """
     n, n_links = quads.shape[0], quads.shape[1]
-    n_j = aw.shape[0]
+    n_j = a_weights.shape[0]
     out = np.zeros(set_offset[-1], dtype=np.bool_)
     box = np.empty((n_links, 4))
-    lines = np.empty((n_links, 3, 4))  # oriented edge functions of each patch
-    kk = np.empty((4, 4))
+    edge_coefs = np.empty((n_links, 3, 4))  # oriented edge functions of each patch
+    at_corner = np.empty((4, 4))  # active edge functions of the occluder at the 4 corners
     for p in range(n):
         _boxes(quads, p, box)
         for l2 in range(n_links):
-            # edge functions la x + lb y + lc of quad l2 (positive on all four: inside)
+            # edge functions coef_x x + coef_y y + coef_1 of quad l2 (positive on all four:
+            # inside)
             area2 = 0.0
             for c in range(4):
                 cn = (c + 1) % 4
@@ -201,70 +202,90 @@ def covered_kernel(
                     quads[p, l2, c, 0] * quads[p, l2, cn, 1]
                     - quads[p, l2, cn, 0] * quads[p, l2, c, 1]
                 )
-            sign = 1.0 if area2 > 0 else (-1.0 if area2 < 0 else 0.0)
+            orientation = 1.0 if area2 > 0 else (-1.0 if area2 < 0 else 0.0)
             for e in range(4):
                 en = (e + 1) % 4
                 x, y = quads[p, l2, e, 0], quads[p, l2, e, 1]
                 ex, ey = quads[p, l2, en, 0] - x, quads[p, l2, en, 1] - y
-                lines[l2, 0, e] = -ey * sign
-                lines[l2, 1, e] = ex * sign
-                lines[l2, 2, e] = (ey * x - ex * y) * sign
+                edge_coefs[l2, 0, e] = -ey * orientation
+                edge_coefs[l2, 1, e] = ex * orientation
+                edge_coefs[l2, 2, e] = (ey * x - ex * y) * orientation
         for l in range(n_links):
             for l2 in range(n_links):
-                if l2 == l or not _owns(depth[p, l], depth[p, l2], l, l2):
+                if l2 == l or not _occludes(depth[p, l], depth[p, l2], l, l2):
                     continue
-                if not _meet(
+                if not _boxes_meet(
                     box[l, 0], box[l, 1], box[l, 2], box[l, 3],
                     box[l2, 0], box[l2, 1], box[l2, 2], box[l2, 3],
                 ):  # fmt: skip
                     continue
-                # edge functions of the covering quad l2 at the covered quad's corners; an
+                # edge functions of the occluding quad l2 at the occluded quad's corners; an
                 # edge with every corner outside rejects the pair, and one with every corner
                 # strictly inside bounds no segment between corners (convex weights: both
-                # ends > 0, so -ca / slope >= 1 or <= 0 even in rounded arithmetic)
+                # ends > 0, so -at_a / slope >= 1 or <= 0 even in rounded arithmetic)
                 outside = False
-                n_act = 0
+                n_active = 0
                 for e in range(4):
-                    la, lb, lc = lines[l2, 0, e], lines[l2, 1, e], lines[l2, 2, e]
-                    m = -np.inf
-                    mn = np.inf
+                    coef_x, coef_y = edge_coefs[l2, 0, e], edge_coefs[l2, 1, e]
+                    coef_1 = edge_coefs[l2, 2, e]
+                    largest = -np.inf
+                    smallest = np.inf
                     for c in range(4):
-                        v = la * quads[p, l, c, 0] + lb * quads[p, l, c, 1] + lc
-                        kk[n_act, c] = v
-                        m = max(m, v)
-                        mn = min(mn, v)
-                    if m <= 0:
+                        v = coef_x * quads[p, l, c, 0] + coef_y * quads[p, l, c, 1] + coef_1
+                        at_corner[n_active, c] = v
+                        largest = max(largest, v)
+                        smallest = min(smallest, v)
+                    if largest <= 0:
                         outside = True
                         break
-                    if not (convex and mn > 0):
-                        n_act += 1
+                    if not (convex and smallest > 0):
+                        n_active += 1
                 if outside:
                     continue
                 for j in range(n_j):
-                    # the open interval (lo, hi) of fractions strictly inside quad l2, nlo =
-                    # -lo (branch-free: selects, no early exits)
-                    nlo, hi = 0.0, 1.0
-                    for e in range(n_act):
-                        k0, k1, k2, k3 = kk[e, 0], kk[e, 1], kk[e, 2], kk[e, 3]
+                    # the open interval (lo, hi) of fractions strictly inside quad l2, kept as
+                    # neg_lo = -lo (branch-free: selects, no early exits)
+                    neg_lo, hi = 0.0, 1.0
+                    for e in range(n_active):
+                        k0, k1, k2, k3 = (
+                            at_corner[e, 0],
+                            at_corner[e, 1],
+                            at_corner[e, 2],
+                            at_corner[e, 3],
+                        )
                         if sparse:  # at most two nonzero weights per end
-                            ca = sp_w[j, 0] * kk[e, sp_i[j, 0]] + sp_w[j, 1] * kk[e, sp_i[j, 1]]
-                            cb = sp_w[j, 2] * kk[e, sp_i[j, 2]] + sp_w[j, 3] * kk[e, sp_i[j, 3]]
+                            at_a = (
+                                sparse_weight[j, 0] * at_corner[e, sparse_corner[j, 0]]
+                                + sparse_weight[j, 1] * at_corner[e, sparse_corner[j, 1]]
+                            )
+                            at_b = (
+                                sparse_weight[j, 2] * at_corner[e, sparse_corner[j, 2]]
+                                + sparse_weight[j, 3] * at_corner[e, sparse_corner[j, 3]]
+                            )
                         else:
-                            ca = _dot4(aw[j, 0], aw[j, 1], aw[j, 2], aw[j, 3], k0, k1, k2, k3)
-                            cb = _dot4(bw[j, 0], bw[j, 1], bw[j, 2], bw[j, 3], k0, k1, k2, k3)
-                        slope = cb - ca
-                        r = ca / slope
-                        # slope == 0: no bound where the line is inside (ca > 0), else empty
-                        flat_bound = np.inf if ca > 0 else -np.inf
-                        hi = min(hi, -r if slope < 0 else np.inf)
-                        nlo = min(nlo, r if slope > 0 else (flat_bound if slope == 0 else np.inf))
-                    if -nlo >= hi:
+                            at_a = _dot4(
+                                a_weights[j, 0], a_weights[j, 1], a_weights[j, 2],
+                                a_weights[j, 3], k0, k1, k2, k3,
+                            )  # fmt: skip
+                            at_b = _dot4(
+                                b_weights[j, 0], b_weights[j, 1], b_weights[j, 2],
+                                b_weights[j, 3], k0, k1, k2, k3,
+                            )  # fmt: skip
+                        slope = at_b - at_a
+                        ratio = at_a / slope
+                        # slope == 0: no bound where the line is inside (at_a > 0), else empty
+                        flat_bound = np.inf if at_a > 0 else -np.inf
+                        hi = min(hi, -ratio if slope < 0 else np.inf)
+                        neg_lo = min(
+                            neg_lo, ratio if slope > 0 else (flat_bound if slope == 0 else np.inf)
+                        )
+                    if -neg_lo >= hi:
                         continue
                     s = line_set[j]
                     n_per = set_per[s]
-                    fn = float(n_per)
-                    k_lo = min(max(np.floor(-nlo * fn - 0.5) + 1.0, 0.0), fn)
-                    k_hi = min(max(np.ceil(hi * fn - 0.5) - 1.0, -1.0), fn - 1.0)
+                    n_points = float(n_per)
+                    k_lo = min(max(np.floor(-neg_lo * n_points - 0.5) + 1.0, 0.0), n_points)
+                    k_hi = min(max(np.ceil(hi * n_points - 0.5) - 1.0, -1.0), n_points - 1.0)
                     if k_hi < k_lo:
                         continue
                     row = set_offset[s] + ((p * n_links + l) * set_lines[s] + line_row[j]) * n_per
@@ -288,24 +309,24 @@ def edge_points_kernel(quads, lat_a, lat_b, fractions, step, n_orient, min_lengt
 
     Point ``k`` of the lateral ``a -> b`` is ``(1 - f_k) a + f_k b``.
     """
-    n, n_links, k_n = quads.shape[0], quads.shape[1], fractions.shape[0]
-    x = np.empty((n, n_links, 2, k_n))
-    y = np.empty((n, n_links, 2, k_n))
+    n, n_links, n_samples = quads.shape[0], quads.shape[1], fractions.shape[0]
+    x = np.empty((n, n_links, 2, n_samples))
+    y = np.empty((n, n_links, 2, n_samples))
     orient = np.empty((n, n_links, 2), dtype=np.int64)
-    ok = np.empty((n, n_links, 2), dtype=np.bool_)
+    long_enough = np.empty((n, n_links, 2), dtype=np.bool_)
     for p in range(n):
         for l in range(n_links):
             for s in range(2):
                 ax, ay = quads[p, l, lat_a[s], 0], quads[p, l, lat_a[s], 1]
                 bx, by = quads[p, l, lat_b[s], 0], quads[p, l, lat_b[s], 1]
-                orient[p, l, s], ok[p, l, s] = _lateral_orient(
+                orient[p, l, s], long_enough[p, l, s] = _lateral_orient(
                     bx - ax, by - ay, step, n_orient, min_length
                 )
-                for k in range(k_n):
+                for k in range(n_samples):
                     f = fractions[k]
                     x[p, l, s, k] = (1.0 - f) * ax + f * bx
                     y[p, l, s, k] = (1.0 - f) * ay + f * by
-    return x, y, orient, ok
+    return x, y, orient, long_enough
 
 
 @_jit
@@ -318,80 +339,78 @@ def _pixel(x, y, h, w):
 
 
 @_jit
-def _line_sum(flat, base, tap_off, tap_wt, n_taps, o):
+def _line_sum(flat, base, tap_off, tap_weight, n_taps, o):
     """Gaussian-weighted count of the edge pixels on the search line of orientation ``o``
-    through flat padded index ``base``, in tap order (``0 * w`` adds nothing)."""
-    r = 0.0
+    through flat padded index ``base``, in tap order."""
+    response = 0.0
     for t in range(n_taps):
-        r += tap_wt[o, t] * flat[base + tap_off[o, t]]
-    return r
+        response += tap_weight[o, t] * flat[base + tap_off[o, t]]
+    return response
 
 
 @_jit
 def edge_kernel(
-    quads, hidden, links, lat_a, lat_b, fractions, step, n_orient, min_length, gain,
-    log_table, stamp, generation, edges_padded, pad, tap_off, tap_wt, tap_n,
+    quads, occluded, links, lat_a, lat_b, fractions, step, n_orient, min_length, gain,
+    log_table, stamp, generation, edges_padded, pad, tap_off, tap_weight, tap_n,
 ):  # fmt: skip
-    """Per-link sums of ``log(1 + gain * response)`` and counts of the counted points.
+    """Per-link sums of ``log(1 + gain * response)`` and numbers of the visible points.
 
-    ``hidden (N, L, 2, K)``; ``links`` the sampled links; the points are those of
+    ``occluded (N, L, 2, K)``; ``links`` the sampled links; the points are those of
     :func:`edge_points_kernel`. The response of a pixel is summed along its search line in
     ``edges_padded`` (the edge map, uint8, zero-padded by ``pad``; taps ``tap_off
-    (n_orient, T)`` flat offsets and ``tap_wt`` weights, ``tap_n[o]`` of them) in tap order,
-    and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)``, entry
-    ``i`` valid where ``stamp[i] == generation`` (``stamp`` uint16, same shape): hypotheses
-    of one frame share most pixels.
+    (n_orient, T)`` flat offsets and ``tap_weight`` weights, ``tap_n[o]`` of them) in tap
+    order, and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)``,
+    entry ``i`` valid where ``stamp[i] == generation`` (``stamp`` uint16, same shape):
+    hypotheses of one frame share most pixels.
     Returns ``sums (N, L_sel)``, ``counts (N, L_sel)`` int64.
     """
-    n, k_n = quads.shape[0], fractions.shape[0]
+    n, n_samples = quads.shape[0], fractions.shape[0]
     h, w = log_table.shape[1], log_table.shape[2]
     n_sel = links.shape[0]
-    wp = edges_padded.shape[1]
+    padded_width = edges_padded.shape[1]
     flat = edges_padded.ravel()
-    lt = log_table.ravel()
-    done = stamp.ravel()
+    log_flat = log_table.ravel()
+    stamp_flat = stamp.ravel()
     sums = np.zeros((n, n_sel))
     counts = np.zeros((n, n_sel), dtype=np.int64)
     for p in range(n):
         for li in range(n_sel):
             l = links[li]
-            acc = 0.0
-            cnt = 0
+            total = 0.0
+            n_visible = 0
             for s in range(2):
                 ax, ay = quads[p, l, lat_a[s], 0], quads[p, l, lat_a[s], 1]
                 bx, by = quads[p, l, lat_b[s], 0], quads[p, l, lat_b[s], 1]
                 o, long_enough = _lateral_orient(bx - ax, by - ay, step, n_orient, min_length)
                 if not long_enough:
                     continue
-                for k in range(k_n):
-                    if hidden[p, l, s, k]:
+                for k in range(n_samples):
+                    if occluded[p, l, s, k]:
                         continue
                     f = fractions[k]
                     px, py, inside = _pixel((1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by, h, w)
                     if not inside:
                         continue
                     idx = (o * h + py) * w + px
-                    if done[idx] == generation:
-                        v = lt[idx]
+                    if stamp_flat[idx] == generation:
+                        value = log_flat[idx]
                     else:
-                        r = _line_sum(
-                            flat, (py + pad) * wp + (px + pad), tap_off, tap_wt, tap_n[o], o
-                        )
-                        v = math.log1p(gain * r)
-                        lt[idx] = v
-                        done[idx] = generation
-                    acc += v
-                    cnt += 1
-            sums[p, li] = acc
-            counts[p, li] = cnt
+                        base = (py + pad) * padded_width + (px + pad)
+                        response = _line_sum(flat, base, tap_off, tap_weight, tap_n[o], o)
+                        value = math.log1p(gain * response)
+                        log_flat[idx] = value
+                        stamp_flat[idx] = generation
+                    total += value
+                    n_visible += 1
+            sums[p, li] = total
+            counts[p, li] = n_visible
     return sums, counts
 
 
 @_jit
-def response_table_kernel(ey, ex, h, w, tap_dx, tap_dy, tap_wt, tap_n):
+def response_table_kernel(ey, ex, h, w, tap_dx, tap_dy, tap_weight, tap_n):
     """``(n_orient, H, W)``: every edge pixel ``(ey[i], ex[i])`` scattered along each
-    orientation's taps, edge pixels in the given order and taps in order (the order in which
-    ``np.bincount`` would add them)."""
+    orientation's taps (edge pixels in the given order, taps in order)."""
     n_orient = tap_n.shape[0]
     out = np.zeros((n_orient, h, w))
     for o in range(n_orient):
@@ -399,20 +418,19 @@ def response_table_kernel(ey, ex, h, w, tap_dx, tap_dy, tap_wt, tap_n):
             for t in range(tap_n[o]):
                 ty, tx = ey[i] - tap_dy[o, t], ex[i] - tap_dx[o, t]
                 if ty >= 0 and ty < h and tx >= 0 and tx < w:
-                    out[o, ty, tx] += tap_wt[o, t]
+                    out[o, ty, tx] += tap_weight[o, t]
     return out
 
 
 @_jit
-def response_direct_kernel(edges_padded, pad, tap_off, tap_wt, tap_n, o, py, px):
+def response_direct_kernel(edges_padded, pad, tap_off, tap_weight, tap_n, o, py, px):
     """The response at query pixels ``(o, py, px)`` (1-D, in-image), summed along the lines."""
-    wp = edges_padded.shape[1]
+    padded_width = edges_padded.shape[1]
     flat = edges_padded.ravel()
     out = np.empty(o.shape[0])
     for i in range(o.shape[0]):
-        out[i] = _line_sum(
-            flat, (py[i] + pad) * wp + (px[i] + pad), tap_off, tap_wt, tap_n[o[i]], o[i]
-        )
+        base = (py[i] + pad) * padded_width + (px[i] + pad)
+        out[i] = _line_sum(flat, base, tap_off, tap_weight, tap_n[o[i]], o[i])
     return out
 
 
@@ -459,27 +477,27 @@ def quadrature_kernel(quads, w_point):
                 quads[p, l, 3, 0],
                 quads[p, l, 3, 1],
             )
-            d0, d1, d2, d3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
+            det0, det1, det2, det3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
             for g in range(n_g):
                 w0, w1, w2, w3 = w_point[g, 0], w_point[g, 1], w_point[g, 2], w_point[g, 3]
                 x[p, l, g] = _bilinear(w0, w1, w2, w3, x0, x1, x2, x3)
                 y[p, l, g] = _bilinear(w0, w1, w2, w3, y0, y1, y2, y3)
-                wt[p, l, g] = abs(_bilinear(w0, w1, w2, w3, d0, d1, d2, d3)) * inv_g
+                wt[p, l, g] = abs(_bilinear(w0, w1, w2, w3, det0, det1, det2, det3)) * inv_g
     return x, y, wt
 
 
 @_jit
-def silhouette_kernel(quads, hidden, w_point, img, h, w):
-    """Per-link counted area and area inside the silhouette ``(N, L)`` each.
+def silhouette_kernel(quads, occluded, w_point, img, h, w):
+    """Per-link visible area and visible area inside the silhouette ``(N, L)`` each.
 
-    The points and weights of :func:`quadrature_kernel`; ``hidden (N, L, G)`` (grid rows
-    flattened); a point counts when inside the image and not hidden; ``img (H, W)`` is read
-    at its pixel (``img`` empty: no intersection, zeros).
+    The points and weights of :func:`quadrature_kernel`; ``occluded (N, L, G)`` (grid rows
+    flattened); a point counts when inside the image and visible; ``img (H, W)`` is read at
+    its pixel (``img`` empty: no overlap, zeros).
     """
     n, n_links, n_g = quads.shape[0], quads.shape[1], w_point.shape[0]
     read = img.shape[0] > 0
     area = np.zeros((n, n_links))
-    inter = np.zeros((n, n_links))
+    overlap = np.zeros((n, n_links))
     inv_g = 1.0 / n_g
     for p in range(n):
         for l in range(n_links):
@@ -495,11 +513,11 @@ def silhouette_kernel(quads, hidden, w_point, img, h, w):
                 quads[p, l, 3, 0],
                 quads[p, l, 3, 1],
             )
-            d0, d1, d2, d3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
-            a = 0.0
-            s = 0.0
+            det0, det1, det2, det3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
+            area_sum = 0.0
+            overlap_sum = 0.0
             for g in range(n_g):
-                if hidden[p, l, g]:
+                if occluded[p, l, g]:
                     continue
                 w0, w1, w2, w3 = w_point[g, 0], w_point[g, 1], w_point[g, 2], w_point[g, 3]
                 px, py, inside = _pixel(
@@ -508,10 +526,10 @@ def silhouette_kernel(quads, hidden, w_point, img, h, w):
                 )  # fmt: skip
                 if not inside:
                     continue
-                wt = abs(_bilinear(w0, w1, w2, w3, d0, d1, d2, d3)) * inv_g
-                a += wt
+                wt = abs(_bilinear(w0, w1, w2, w3, det0, det1, det2, det3)) * inv_g
+                area_sum += wt
                 if read:
-                    s += wt * img[py, px]
-            area[p, l] = a
-            inter[p, l] = s
-    return area, inter
+                    overlap_sum += wt * img[py, px]
+            area[p, l] = area_sum
+            overlap[p, l] = overlap_sum
+    return area, overlap

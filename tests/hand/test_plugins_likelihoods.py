@@ -13,13 +13,11 @@ from hand.model.render import silhouette_area
 from hand.model.synthetic import SyntheticRenderer
 from hand.motion.fixtures import list_fixture_trajectories, load_fixture_trajectory
 from hand.motion.natural_motion import NaturalMotionModel
-from hand.tracking.likelihoods import (
-    CombinedLikelihood,
-    EdgeLikelihood,
-    ProjectedStates,
-    SilhouetteLikelihood,
-    line_taps,
-)
+from hand.testing import log_likelihood_reference
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood, line_taps
+from hand.tracking.occlusion import ProjectedStates
+from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.state_space import StateSpace
 
 POSE = np.array([160.0, 125.0])
@@ -75,12 +73,12 @@ def test_vectorised_equals_per_hypothesis_reference(setup):
             setup.combined, fingers, fingers_paper)  # fmt: skip
     for lik in liks:
         fast = lik.log_likelihood(x, obs)
-        ref = lik.log_likelihood_reference(x, obs)
+        ref = log_likelihood_reference(lik, x, obs)
         np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
     part, full = fingers.log_likelihood(x, obs), setup.edge.log_likelihood(x, obs)
     assert part[0] == full[0] == 0.0  # hypothesis 0 lies outside the image: no information
     assert np.all(part[1:] != full[1:])
-    # in the paper's form every counted point adds log(1 + ...) >= 0
+    # in the paper's form every visible point adds log(1 + ...) >= 0
     part, full = fingers_paper.log_likelihood(x, obs), setup.paper_edge.log_likelihood(x, obs)
     assert part[0] == full[0] == 0.0 and np.all(part[1:] < full[1:])
 
@@ -93,7 +91,7 @@ def test_reference_agrees_on_flat_poses_with_collinear_patch_borders(setup):
     x = setup.space.from_render(poses, np.tile(POSE, (3, 1)))
     for lik in (setup.edge, setup.area, setup.overlap, setup.pixels):
         np.testing.assert_allclose(
-            lik.log_likelihood(x, obs), lik.log_likelihood_reference(x, obs), rtol=0, atol=1e-9
+            lik.log_likelihood(x, obs), log_likelihood_reference(lik, x, obs), rtol=0, atol=1e-9
         )
 
 
@@ -128,15 +126,15 @@ def test_score_falls_off_monotonically_with_perturbation_size(setup):
     assert np.all(np.diff(means) < 0), means
 
 
-def _fist_hidden():
+def _fist_occluded():
     theta = named_pose("fist")
     for f in ("index", "middle", "ring", "little"):
         theta[joint_index(f"{f}_dip")] = 90.0
     return theta
 
 
-def test_hidden_finger_moving_does_not_change_the_score(setup):
-    theta = _fist_hidden()
+def test_occluded_finger_moving_does_not_change_the_score(setup):
+    theta = _fist_occluded()
     frame = setup.renderer.render(theta, POSE, np.random.default_rng(5))
     obs = setup.pipeline.process(frame.image)
     col = 2 + joint_index("middle_dip")
@@ -148,7 +146,7 @@ def test_hidden_finger_moving_does_not_change_the_score(setup):
     quads = batch.projection.quads
     qx, qy, _ = dense.quadrature(quads)
     tip = setup.model.link_names.index("middle_distal")
-    assert batch.covered([(qx, qy, *dense.line_weights)])[0][:, tip].all()
+    assert batch.occluded_points([(qx, qy, *dense.line_weights)])[0][:, tip].all()
     for lik in (setup.edge, setup.area, setup.overlap, setup.pixels, setup.combined):
         s = lik.log_likelihood(x, obs)
         np.testing.assert_allclose(s, s[0], rtol=0, atol=1e-9)
@@ -173,8 +171,8 @@ def test_occluded_points_contribute_nothing():
     assert np.ptp(inner, axis=(1, 2)).max() < 1e-12 and inner.min() > 0
     ex, ey, orient, ok = edge.sample_points(batch.projection.quads)
     assert ex.min() > 20 and ex.max() < 300 and ey.min() > 20 and ey.max() < 220
-    visible = edge.counted(batch, (240, 320))[0]
-    assert ok.all() and 0 < visible.sum() < visible.size  # some points are covered
+    visible = edge.visible_points(batch, (240, 320))[0]
+    assert ok.all() and 0 < visible.sum() < visible.size  # some points are occluded
     per_point = np.broadcast_to(inner[:, 0, 0][orient][..., None], visible.shape)
     np.testing.assert_allclose(edge.log_likelihood(x, obs), per_point[visible].sum())
 
@@ -184,7 +182,7 @@ def test_edge_ratio_formula_by_hand(setup):
     theta, obs = setup.frames[3]
     x = setup.space.from_render(theta[None], POSE[None])
     edge = EdgeLikelihood(setup.model, setup.space, detection=0.7, sigma_e=1.5, window=4.0)
-    valid, o, py, px = edge.counted(edge.project(x), obs.edges.shape)
+    valid, o, py, px = edge.visible_points(edge.project(x), obs.edges.shape)
     lam = obs.edges.sum() / obs.edges.size  # clutter="auto": the edge-pixel fraction
     assert edge.clutter_density(obs) == pytest.approx(lam, rel=1e-12)
     total = 0.0
@@ -205,13 +203,13 @@ def test_edge_ratio_formula_by_hand(setup):
 
 
 def test_edge_ratio_does_not_reward_visible_points_in_clutter(setup):
-    # random clutter: under the ratio form a counted point's expected log p_k is negative
+    # random clutter: under the ratio form a visible point's expected log p_k is negative
     # (a likelihood ratio has mean 1 under clutter alone), in the paper's form positive
     rng = np.random.default_rng(11)
     obs = SimpleNamespace(edges=rng.random((240, 320)) < 0.08, silhouette=None, cache={})
     x = setup.space.from_render(named_pose("open")[None], POSE[None])
     for lik, sign in ((setup.edge, -1), (setup.paper_edge, 1)):
-        valid = lik.counted(lik.project(x), (240, 320))[0]
+        valid = lik.visible_points(lik.project(x), (240, 320))[0]
         assert sign * lik.log_likelihood(x, obs)[0] / valid.sum() > 0.05
 
 
@@ -319,10 +317,10 @@ def test_bad_input_is_rejected(setup):
         setup.edge.log_likelihood(np.zeros((1, 5)), setup.frames[0][1])
 
 
-def test_covering_pairs_follow_the_renderer_rule():
+def test_occluding_pairs_follow_the_renderer_rule():
     model = ArticulatedModel(cardboard_hand())
     proj = model.project(named_pose("fist")[None], POSE)
-    n, l, l2 = ProjectedStates(proj).covering_pairs()
+    n, l, l2 = ProjectedStates(proj).occluding_pairs()
     d = proj.depth[0]
     assert np.all((d[l2] > d[l]) | ((d[l2] == d[l]) & (l2 > l)))
     assert not np.any(l == l2)
@@ -345,7 +343,7 @@ def test_compiled_kernels_equal_the_reference_on_a_particle_cloud(setup):
             CombinedLikelihood([(edge, 0.7), (pixels, 1.3)]))  # fmt: skip
     for lik in liks:
         fresh = SimpleNamespace(edges=obs.edges, silhouette=obs.silhouette, cache={})
-        ref = lik.log_likelihood_reference(x, fresh)
+        ref = log_likelihood_reference(lik, x, fresh)
         for _ in range(2):  # the second call reads the memoised log-response entries
             np.testing.assert_allclose(lik.log_likelihood(x, fresh), ref, rtol=0, atol=1e-9)
 
@@ -378,7 +376,7 @@ def test_log_response_scratch_follows_the_frame_and_pickles(setup):
     other = setup.edge.log_likelihood(x, obs_b)  # another frame: the scratch is cleared
     again = setup.edge.log_likelihood(x, obs_a)
     np.testing.assert_array_equal(first, again)
-    np.testing.assert_allclose(other, setup.edge.log_likelihood_reference(x, obs_b), atol=1e-9)
+    np.testing.assert_allclose(other, log_likelihood_reference(setup.edge, x, obs_b), atol=1e-9)
     assert not any(isinstance(v, np.ndarray) and v.nbytes > 1e6 for v in obs_a.cache.values())
     copy = pickle.loads(pickle.dumps(setup.edge))
     np.testing.assert_array_equal(copy.log_likelihood(x, obs_a), first)

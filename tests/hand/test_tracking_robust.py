@@ -11,10 +11,13 @@ from hand.model.observation import ObservationPipeline
 from hand.model.synthetic import SyntheticRenderer
 from hand.motion.fixtures import load_fixture_trajectory
 from hand.motion.natural_motion import NaturalMotionModel
-from hand.tracking.likelihoods import CombinedLikelihood, EdgeLikelihood, SilhouetteLikelihood
+from hand.testing import log_likelihood_reference
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import branch_partitions
 from hand.tracking.priors import ScaleMixturePrior
+from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.state_space import StateSpace
 
 POSE = np.array([160.0, 125.0])
@@ -130,7 +133,7 @@ def test_parts_sum_to_the_likelihood_and_temperature_divides(scene):
     want = base / 4.0 + prior.log_density(x)
     np.testing.assert_allclose(hot.log_likelihood(x, obs), want, rtol=1e-10, atol=1e-9)
     np.testing.assert_allclose(hot.log_likelihood_parts(x, obs).sum(1), want, rtol=1e-10, atol=1e-9)
-    np.testing.assert_allclose(hot.log_likelihood_reference(x[:4], obs), want[:4], atol=1e-8)
+    np.testing.assert_allclose(log_likelihood_reference(hot, x[:4], obs), want[:4], atol=1e-8)
 
 
 def test_a_finger_part_sees_only_its_finger(scene):
