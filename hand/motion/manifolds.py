@@ -8,7 +8,9 @@ divides by the norm, not its square)::
     point = s b_i + (1 - s) b_j
 
 All functions are vectorised over points ``(N, k)`` and edges ``(E, 2)``; the nearest-manifold
-search works in blocks of points so memory stays bounded (``block_size * E`` floats).
+search works in blocks of points so memory stays bounded (``block_size * E`` floats, by default
+:func:`smc.weighting.default_block_size`). :func:`nearest_manifold` is the one nearest-segment
+search of the package (the manifold proposal locates its parents with it).
 
 The manifold graph is a :class:`networkx.Graph` whose nodes ``0..M-1`` are the bases and
 whose edges are the manifolds: complete, or learned from the transitions real trajectories
@@ -24,6 +26,8 @@ from collections.abc import Iterable
 import networkx as nx
 import numpy as np
 
+from smc.weighting import default_block_size, in_row_blocks
+
 __all__ = [
     "project_onto_segments",
     "segment_points",
@@ -35,8 +39,6 @@ __all__ = [
     "transition_counts",
     "learned_graph",
 ]
-
-_DEFAULT_BLOCK_FLOATS = 2_000_000  # ~16 MB of float64 per temporary (N_block x E) array
 
 
 def _as_points(points: np.ndarray, k: int | None = None, name: str = "points") -> np.ndarray:
@@ -151,7 +153,7 @@ def nearest_manifold(
     edges
         ``(E, 2)`` basis index pairs (the graph's edges).
     block_size
-        Points handled at once; default keeps each ``(block, E)`` temporary near 16 MB.
+        Points handled at once; default keeps each ``(block, E)`` temporary near 8 MiB.
 
     Returns
     -------
@@ -165,19 +167,17 @@ def nearest_manifold(
     b = _as_points(bases, name="bases")
     x = _as_points(points, b.shape[1])
     e = _as_edges(edges, b.shape[0])
-    n = x.shape[0]
     if block_size is None:
-        block_size = max(1, _DEFAULT_BLOCK_FLOATS // e.shape[0])
+        block_size = default_block_size(e.shape[0])
     if block_size < 1:
         raise ValueError(f"block_size must be >= 1, got {block_size}")
-    best = np.empty(n, dtype=np.intp)
-    s_out = np.empty(n)
-    for start in range(0, n, block_size):
-        sl = slice(start, min(start + block_size, n))
-        s, d2 = project_onto_segments(x[sl], b, e)
-        arg = np.argmin(d2, axis=1)
-        best[sl] = arg
-        s_out[sl] = np.take_along_axis(s, arg[:, None], 1)[:, 0]
+
+    def block(rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        s, d2 = project_onto_segments(x[rows], b, e)
+        arg = np.argmin(d2, axis=1)  # first edge on ties
+        return arg, np.take_along_axis(s, arg[:, None], 1)[:, 0]
+
+    best, s_out = in_row_blocks(block, x.shape[0], block_size)
     i, j = e[best, 0], e[best, 1]
     # Recompute the chosen distance directly (no cancellation from the expanded form).
     distance = np.linalg.norm(x - segment_points(b, i, j, s_out), axis=1)

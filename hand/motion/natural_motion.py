@@ -34,6 +34,7 @@ import numpy as np
 from hand.model.joints import JOINT_NAMES, N_JOINTS
 from hand.motion import manifolds
 from hand.motion.bases import BasisMethod, make_bases
+from hand.motion.glove import load_r2g
 from hand.motion.trajectory import JointTrajectory
 
 __all__ = [
@@ -542,8 +543,6 @@ def rebuild_default(
     NaturalMotionModel
         Equal to :meth:`NaturalMotionModel.default` when the data are unchanged.
     """
-    from hand.motion.glove import load_r2g  # local: glove loading is only needed to rebuild
-
     s = DEFAULT_SETTINGS
     trajectories, report = load_r2g(
         shared_dir, tuple(s["subjects"]), rate_hz=s["rate_hz"], limits=s["limits"]

@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NaturalPosePrior", "ppca_covariance"]
+from smc.gaussian import LOG_2PI, check_covariance
 
-LOG_2PI = float(np.log(2.0 * np.pi))
+__all__ = ["NaturalPosePrior", "ppca_covariance"]
 
 
 def ppca_covariance(model: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -96,15 +96,10 @@ class NaturalPosePrior:
     ) -> None:
         j = state_space.n_joints
         mu = np.asarray(mean, dtype=float).reshape(-1)
-        c = np.asarray(cov, dtype=float)
         if mu.shape != (j,) or not np.all(np.isfinite(mu)):
             raise ValueError(f"mean must be a finite ({j},) vector, got shape {mu.shape}")
-        if c.shape != (j, j) or not np.all(np.isfinite(c)):
-            raise ValueError(f"cov must be a finite ({j}, {j}) matrix, got shape {c.shape}")
-        try:
-            chol = np.linalg.cholesky(c)
-        except np.linalg.LinAlgError:
-            raise ValueError("cov must be symmetric positive definite") from None
+        c = check_covariance(cov, "cov", j)
+        chol = np.linalg.cholesky(c)
         if not (np.isfinite(weight) and weight >= 0):
             raise ValueError(f"weight must be a finite number >= 0, got {weight}")
         self.state_space = state_space

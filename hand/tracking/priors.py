@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from hand._gaussian import Gaussian, as_covariance, check_covariance
 from hand.tracking.state_space import StateSpace
 from smc.dynamics import is_block_diagonal
+from smc.gaussian import GaussianKernel, check_covariance, covariance_from_sigmas
 from smc.logmath import log_sum_exp
 from smc.updates.base import check_partitions_in_range, validate_partitions
+from smc.weighting import default_block_size, in_row_blocks
 
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
@@ -80,13 +81,13 @@ class GaussianAXPrior(_StatePrior):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
         k, p = state_space.articulation_dim, state_space.pose_dim
-        self.cov = check_covariance(cov, k, "cov (Sigma_2)")
+        self.cov = check_covariance(cov, "cov (Sigma_2)", k)
         self.A = np.eye(k) if A is None else np.asarray(A, dtype=float)
         if self.A.shape != (k, k) or not np.all(np.isfinite(self.A)):
             raise ValueError(f"A must be a finite ({k}, {k}) matrix, got shape {self.A.shape}")
         if p and pose_cov is None:
             raise ValueError(f"pose_cov is required: the state space has a {p}-D pose")
-        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, p, "pose_cov")
+        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, "pose_cov", p)
         self.offset = np.zeros(k) if offset is None else np.asarray(offset, dtype=float)
         if self.offset.shape != (k,):
             raise ValueError(f"offset must have shape ({k},), got {self.offset.shape}")
@@ -97,7 +98,7 @@ class GaussianAXPrior(_StatePrior):
         self.noise_cov = np.zeros((d, d))
         self.noise_cov[:p, :p] = self.pose_cov
         self.noise_cov[p:, p:] = self.cov
-        self._noise = Gaussian(self.noise_cov)
+        self._noise = GaussianKernel(self.noise_cov)
 
     @classmethod
     def from_sigmas(
@@ -113,10 +114,10 @@ class GaussianAXPrior(_StatePrior):
         log units for the scale.
         """
         k, p = state_space.articulation_dim, state_space.pose_dim
-        cov = as_covariance(articulation_sigma, k, "articulation_sigma")
+        cov = covariance_from_sigmas(articulation_sigma, "articulation_sigma", k)
         if p and pose_sigma is None:
             raise ValueError(f"pose_sigma is required: the state space has a {p}-D pose")
-        pose_cov = as_covariance(pose_sigma, p, "pose_sigma") if p else None
+        pose_cov = covariance_from_sigmas(pose_sigma, "pose_sigma", p) if p else None
         return cls(state_space, cov, A=A, pose_cov=pose_cov)
 
     def factorises_over(self, groups: list[list[int]]) -> bool:
@@ -138,7 +139,7 @@ class GaussianAXPrior(_StatePrior):
 
     def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
         """Pairwise ``log p(new[m] | old[n])`` as ``(M, N)`` (Cholesky-whitened matmuls)."""
-        return self._noise.log_pdf_pairwise(self._check(new, "new"), self.mean(old))
+        return self._noise.log_density_pairwise(self._check(new, "new"), self.mean(old))
 
     def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
         """Paired ``log p(new[i] | old[i])`` as ``(N,)``."""
@@ -146,7 +147,7 @@ class GaussianAXPrior(_StatePrior):
         old = self._check(old, "old")
         if new.shape[0] != old.shape[0]:
             raise ValueError(f"new and old must have the same rows, got {new.shape} {old.shape}")
-        return self._noise.log_pdf_paired(new, self.mean(old))
+        return self._noise.log_density_paired(new, self.mean(old))
 
 
 class ScaleMixturePrior(_StatePrior):
@@ -226,7 +227,7 @@ class ScaleMixturePrior(_StatePrior):
             valid = validate_partitions(groups, "reset_groups")
             check_partitions_in_range(valid, d, "reset_groups")
             self._groups = [np.asarray(g, dtype=np.int64) for g in valid]
-        self._resets: list[tuple[np.ndarray, np.ndarray, Gaussian]] = []
+        self._resets: list[tuple[np.ndarray, np.ndarray, GaussianKernel]] = []
         if self._groups:
             mean = np.atleast_2d(np.asarray(reset_mean, dtype=float))
             if reset_mean is None or mean.ndim != 2 or mean.shape[1] != d or mean.shape[0] == 0:
@@ -242,8 +243,8 @@ class ScaleMixturePrior(_StatePrior):
             if cov.shape != (d, d):
                 raise ValueError(f"reset_cov must be ({d}, {d}), got shape {cov.shape}")
             for j, g in enumerate(self._groups):
-                block = check_covariance(cov[np.ix_(g, g)], len(g), f"reset_cov block {j}")
-                self._resets.append((g, mean[:, g], Gaussian(block)))
+                block = check_covariance(cov[np.ix_(g, g)], f"reset_cov block {j}", len(g))
+                self._resets.append((g, mean[:, g], GaussianKernel(block)))
         grouped = np.zeros(d, dtype=bool)
         for g in self._groups:
             grouped[g] = True
@@ -289,7 +290,7 @@ class ScaleMixturePrior(_StatePrior):
         log_reset = np.log(self.reset_prob) if self.reset_prob > 0 else -np.inf
         for g, mean, gauss in self._resets:
             flat = new[..., g].reshape(-1, g.size)
-            comps = np.stack([gauss.log_pdf_paired(flat, m[None]) for m in mean], axis=1)
+            comps = np.stack([gauss.log_density_paired(flat, m[None]) for m in mean], axis=1)
             fresh = (log_sum_exp(comps, axis=1) - np.log(mean.shape[0])).reshape(new.shape[:-1])
             fresh = np.broadcast_to(fresh, out.shape)
             out = out + np.logaddexp(log_keep + self._walk(u, g), log_reset + fresh)
@@ -307,12 +308,12 @@ class ScaleMixturePrior(_StatePrior):
         """Pairwise ``log p(new[m] | old[n])`` as ``(M, N)`` (in row blocks of ~8 MiB)."""
         new = self._check(new, "new")
         old = self._check(old, "old")
-        m, n, d = new.shape[0], old.shape[0], self.dim
-        out = np.empty((m, n))
-        rows = max(1, (1 << 20) // max(1, n * d))
-        for a in range(0, m, rows):
-            out[a : a + rows] = self._log(new[a : a + rows, None, :], old[None, :, :])
-        return out
+        # the (rows, N, D) temporaries bound the block, not the (rows, N) result
+        return in_row_blocks(
+            lambda rows: self._log(new[rows, None, :], old[None, :, :]),
+            new.shape[0],
+            default_block_size(old.shape[0] * self.dim),
+        )
 
 
 class GaussianScaleMixturePrior(_StatePrior):
@@ -350,10 +351,10 @@ class GaussianScaleMixturePrior(_StatePrior):
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        self.cov = check_covariance(cov, state_space.dim, "cov")
+        self.cov = check_covariance(cov, "cov", state_space.dim)
         self.tail_prob, self.tail_scale = self._check_tails(tail_prob, tail_scale)
-        self._core = Gaussian(self.cov)
-        self._wide = Gaussian(self.cov * self.tail_scale**2)
+        self._core = GaussianKernel(self.cov)
+        self._wide = GaussianKernel(self.cov * self.tail_scale**2)
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
@@ -376,12 +377,14 @@ class GaussianScaleMixturePrior(_StatePrior):
         old = self._check(old, "old")
         if new.shape[0] != old.shape[0]:
             raise ValueError(f"new and old must have the same rows, got {new.shape} {old.shape}")
-        return self._mix(self._core.log_pdf_paired(new, old), self._wide.log_pdf_paired(new, old))
+        return self._mix(
+            self._core.log_density_paired(new, old), self._wide.log_density_paired(new, old)
+        )
 
     def log_density(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
         """Pairwise ``log p(new[m] | old[n])`` as ``(M, N)``."""
         new = self._check(new, "new")
         old = self._check(old, "old")
         return self._mix(
-            self._core.log_pdf_pairwise(new, old), self._wide.log_pdf_pairwise(new, old)
+            self._core.log_density_pairwise(new, old), self._wide.log_density_pairwise(new, old)
         )

@@ -40,14 +40,13 @@ from typing import Any
 import numpy as np
 from scipy.special import logsumexp
 
-from hand._gaussian import Gaussian, as_covariance, check_covariance, log_add_exp, sq_dist
-from hand.motion.manifolds import project_onto_segments
+from hand.motion.manifolds import nearest_manifold
 from hand.tracking.state_space import StateSpace
+from smc.gaussian import GaussianKernel, check_covariance, covariance_from_sigmas, sq_dist
+from smc.logmath import log_add_exp
+from smc.weighting import default_block_size, in_row_blocks
 
-__all__ = ["ManifoldProposal", "RandomSearchProposal", "nearest_segment"]
-
-# Pairwise densities are evaluated in blocks of new rows of at most this many matrix entries.
-_BLOCK_ENTRIES = 2_000_000
+__all__ = ["ManifoldProposal", "RandomSearchProposal"]
 
 
 def _check_states(x: np.ndarray, dim: int, name: str) -> np.ndarray:
@@ -55,55 +54,6 @@ def _check_states(x: np.ndarray, dim: int, name: str) -> np.ndarray:
     if x.ndim != 2 or x.shape[1] != dim:
         raise ValueError(f"{name} must be (N, {dim}), got shape {x.shape}")
     return x
-
-
-def _blocked(fn: Any, new: np.ndarray, n_cols: int) -> np.ndarray:
-    """Apply ``fn(new_block) -> (m, n_cols)`` over row blocks of ``new`` to bound memory."""
-    step = max(1, _BLOCK_ENTRIES // max(1, n_cols))
-    if new.shape[0] <= step:
-        return fn(new)
-    out = np.empty((new.shape[0], n_cols))
-    for start in range(0, new.shape[0], step):
-        out[start : start + step] = fn(new[start : start + step])
-    return out
-
-
-def nearest_segment(
-    points: np.ndarray, bases: np.ndarray, edges: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest segment of every point, as an edge index.
-
-    Like :func:`hand.motion.manifolds.nearest_manifold` (whose projection it uses) but returning the
-    edge's row in ``edges``, which the proposal's per-edge tables are indexed by.
-
-    Parameters
-    ----------
-    points
-        ``(N, k)``.
-    bases
-        ``(M, k)`` basis configurations.
-    edges
-        ``(E, 2)`` int array; segment ``e`` joins ``bases[edges[e, 0]]`` (``b_i``) and
-        ``bases[edges[e, 1]]`` (``b_j``).
-
-    Returns
-    -------
-    edge, s, distance
-        ``(N,)`` each: index of the nearest edge (first on ties), the weight ``s`` of ``b_i``
-        of the projected point ``s b_i + (1 - s) b_j`` (in [0, 1]), Euclidean distance.
-    """
-    n = points.shape[0]
-    edge = np.empty(n, dtype=np.int64)
-    s_out = np.empty(n)
-    d_out = np.empty(n)
-    step = max(1, _BLOCK_ENTRIES // edges.shape[0])
-    for start in range(0, n, step):
-        sl = slice(start, start + step)
-        s, d2 = project_onto_segments(points[sl], bases, edges)
-        e = np.argmin(d2, axis=1)
-        rows = np.arange(e.shape[0])
-        edge[sl], s_out[sl], d_out[sl] = e, s[rows, e], np.sqrt(d2[rows, e])
-    return edge, s_out, d_out
 
 
 class ManifoldProposal:
@@ -172,18 +122,18 @@ class ManifoldProposal:
         if not (np.isfinite(sigma) and sigma > 0):
             raise ValueError(f"sigma must be positive, got {sigma}")
         self.sigma = float(sigma)
-        self.cov = check_covariance(cov, k, "cov (Sigma_1)")
+        self.cov = check_covariance(cov, "cov (Sigma_1)", k)
         self.A = np.eye(k) if A is None else np.asarray(A, dtype=float)
         if self.A.shape != (k, k) or not np.all(np.isfinite(self.A)):
             raise ValueError(f"A must be a finite ({k}, {k}) matrix, got shape {self.A.shape}")
         if p and pose_cov is None:
             raise ValueError(f"pose_cov is required: the state space has a {p}-D pose")
-        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, p, "pose_cov")
+        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, "pose_cov", p)
         if not 0.0 <= defensive_fraction < 1.0:
             raise ValueError(f"defensive_fraction must be in [0, 1), got {defensive_fraction}")
         self.defensive_fraction = float(defensive_fraction)
         self.defensive_cov = check_covariance(
-            self.cov if defensive_cov is None else defensive_cov, k, "defensive_cov"
+            self.cov if defensive_cov is None else defensive_cov, "defensive_cov", k
         )
         if not 0.0 <= basis_tolerance < 0.5:
             raise ValueError(f"basis_tolerance must be in [0, 0.5), got {basis_tolerance}")
@@ -218,9 +168,9 @@ class ManifoldProposal:
 
     def _precompute(self) -> None:
         e, b = self.edges, self.bases
-        self._pose = Gaussian(self.pose_cov)
-        self._defensive = Gaussian(self.defensive_cov)
-        self._g1 = Gaussian(self.cov)
+        self._pose = GaussianKernel(self.pose_cov)
+        self._defensive = GaussianKernel(self.defensive_cov)
+        self._g1 = GaussianKernel(self.cov)
         # Whitened drifted bases and directions: m_b = L^-1 A b, w_e = L^-1 A (b_i - b_j).
         self._wb = self._g1.whiten(b @ self.A.T)  # (M, k)
         self._ww = self._wb[e[:, 0]] - self._wb[e[:, 1]]  # (E, k)
@@ -231,6 +181,8 @@ class ManifoldProposal:
         self._log_norm_e = self._g1.log_norm - 0.5 * np.log1p(s2 * ww2)  # (E,)
         # Incidence table: for each basis, the edges at it (padded with -1).
         m = b.shape[0]
+        self._edge_index = np.full((m, m), -1, dtype=np.int64)  # row in edges of (i, j)
+        self._edge_index[e[:, 0], e[:, 1]] = np.arange(e.shape[0])
         inc: list[list[int]] = [[] for _ in range(m)]
         for idx, (i, j) in enumerate(e):
             inc[i].append(idx)
@@ -288,7 +240,8 @@ class ManifoldProposal:
         memo = self._locate_memo
         if memo is not None and memo[0] == key:
             return tuple(v.copy() for v in memo[1])
-        e, s, _ = nearest_segment(articulation, self.bases, self.edges)
+        i, j, s, _ = nearest_manifold(articulation, self.bases, self.edges)
+        e = self._edge_index[i, j]
         tol = self.basis_tolerance
         at = np.full(e.shape, -1, dtype=np.int64)
         near_i = s >= 1.0 - tol
@@ -419,7 +372,9 @@ class ManifoldProposal:
             man = self._manifold_pairwise(self._g1.whiten(nb[:, p:]), e, s, at)
             return self._mix(pose_term, man, dfn)
 
-        return _blocked(block, new, par.shape[0])
+        return in_row_blocks(
+            lambda rows: block(new[rows]), new.shape[0], default_block_size(par.shape[0])
+        )
 
     def log_density_paired(
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
@@ -430,8 +385,8 @@ class ManifoldProposal:
         par = _check_states(parents, d, "parents")
         if new.shape[0] != par.shape[0]:
             raise ValueError(f"new and parents must have the same rows: {new.shape}, {par.shape}")
-        pose_term = self._pose.log_pdf_paired(new[:, :p], par[:, :p])
-        dfn = self._defensive.log_pdf_paired(new[:, p:], par[:, p:])
+        pose_term = self._pose.log_density_paired(new[:, :p], par[:, :p])
+        dfn = self._defensive.log_density_paired(new[:, p:], par[:, p:])
         e, s, at = self.locate(par[:, p:])
         y = self._g1.whiten(new[:, p:])
         man = np.empty(new.shape[0])
@@ -489,8 +444,8 @@ class RandomSearchProposal:
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        self.cov = check_covariance(cov, state_space.dim, "cov")
-        self._g = Gaussian(self.cov)
+        self.cov = check_covariance(cov, "cov", state_space.dim)
+        self._g = GaussianKernel(self.cov)
         self.center: np.ndarray | None = None
         self._used_center: np.ndarray | None = None
 
@@ -518,7 +473,9 @@ class RandomSearchProposal:
         if sp.pose_dim:
             if pose_sigma is None:
                 raise ValueError(f"pose_sigma is required: the pose has {sp.pose_dim} dims")
-            cov[: sp.pose_dim, : sp.pose_dim] = as_covariance(pose_sigma, sp.pose_dim, "pose_sigma")
+            cov[: sp.pose_dim, : sp.pose_dim] = covariance_from_sigmas(
+                pose_sigma, "pose_sigma", sp.pose_dim
+            )
         return cls(sp, cov)
 
     def set_center(self, center: np.ndarray | None) -> None:
@@ -565,7 +522,7 @@ class RandomSearchProposal:
         d = self.state_space.dim
         new = _check_states(new, d, "new")
         par = _check_states(parents, d, "parents")
-        col = self._g.log_pdf_paired(new, np.broadcast_to(self._density_centre(par), new.shape))
+        col = self._g.log_density_paired(new, np.broadcast_to(self._density_centre(par), new.shape))
         return np.repeat(col[:, None], par.shape[0], axis=1)
 
     def log_density_paired(
@@ -575,4 +532,5 @@ class RandomSearchProposal:
         d = self.state_space.dim
         new = _check_states(new, d, "new")
         par = _check_states(parents, d, "parents")
-        return self._g.log_pdf_paired(new, np.broadcast_to(self._density_centre(par), new.shape))
+        centre = np.broadcast_to(self._density_centre(par), new.shape)
+        return self._g.log_density_paired(new, centre)

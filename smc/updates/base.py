@@ -22,6 +22,7 @@ import numpy as np
 
 from smc.logmath import log_sum_exp
 from smc.particle_set import ParticleSet
+from smc.weighting import standard_log_weights
 
 __all__ = [
     "Update",
@@ -398,9 +399,11 @@ class FrameContext:
             ``(N,)`` log weights.
         """
         if self.from_prior:
-            return self.log_carried.copy()
-        return self.log_carried + (
-            self.log_transition(new, parents) - self.log_proposal(new, parents)
+            return standard_log_weights(self.log_carried)
+        return standard_log_weights(
+            self.log_carried,
+            log_transition=self.log_transition(new, parents),
+            log_proposal=self.log_proposal(new, parents),
         )
 
     def resample(self, log_weights: np.ndarray) -> np.ndarray:

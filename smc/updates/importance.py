@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
-
-import numpy as np
 
 from smc.logmath import log_sum_exp
 from smc.updates.base import FrameContext, UpdateResult
-from smc.weighting import default_block_size, log_mixture_density
+from smc.weighting import marginal_log_weights, standard_log_weights
 
 __all__ = ["ImportanceUpdate"]
 
@@ -53,47 +50,34 @@ class ImportanceUpdate:
             The children, their log weights and the evidence increment
             ``logsumexp(log w) - logsumexp(carried)``.
         """
-        n = ctx.n_particles
         if ctx.parents is None:
             x = ctx.sample_initial()
             log_lik = ctx.log_likelihood(x)
             # carried weights are uniform, 1/N each: their log-sum-exp is 0
-            log_w = log_lik - math.log(n)
+            log_w = standard_log_weights(ctx.log_carried, log_lik)
             return UpdateResult(x, log_w, float(log_sum_exp(log_w)) - 0.0)
         prev = ctx.previous
         assert prev is not None
         old = prev.states
-        log_prev = prev.log_weights
-        parents = ctx.parents
-        new = ctx.propose(parents)
+        new = ctx.propose(ctx.parents)
         log_lik = ctx.log_likelihood(new)
-        log_n = math.log(n)
         if ctx.weighting == "standard":
-            if ctx.resampled:
-                log_w = log_lik - log_n
-            else:
-                log_w = log_lik + log_prev
+            log_p = log_q = None
             if not ctx.from_prior:
-                log_p = ctx.log_transition(new, parents)
-                log_q = ctx.log_proposal(new, parents)
-                log_w = log_w + (log_p - log_q)
+                log_p = ctx.log_transition(new, ctx.parents)
+                log_q = ctx.log_proposal(new, ctx.parents)
+            log_w = standard_log_weights(ctx.log_carried, log_lik, log_p, log_q)
             carried_total = ctx.log_carried_total
         else:
-            block = ctx.block_size or default_block_size(n)
-            # f: the predictive mixture under the previous weights
-            log_f = log_mixture_density(
-                lambda b: ctx.prior.log_density(b, old), new, log_prev, block
-            )
-            # g: the mixture the children were really drawn from
-            log_g_mix = log_prev if ctx.resampled else np.full(n, -log_n)
-            log_g = log_mixture_density(
-                lambda b: ctx.proposal.log_density(b, old, ctx.observation, ctx.prior),
+            log_w = marginal_log_weights(
                 new,
-                log_g_mix,
-                block,
+                log_lik,
+                prev.log_weights,
+                ctx.resampled,
+                lambda b: ctx.prior.log_density(b, old),
+                lambda b: ctx.proposal.log_density(b, old, ctx.observation, ctx.prior),
+                ctx.block_size,
             )
-            with np.errstate(invalid="ignore"):
-                log_w = (log_f - log_g) + log_lik - log_n
             carried_total = 0.0
         return UpdateResult(new, log_w, float(log_sum_exp(log_w)) - carried_total)
 

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal, nearest_segment
+import smc.weighting
+from hand.motion.manifolds import nearest_manifold
+from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
 from hand.tracking.state_space import StateSpace
 
 BASES = np.array([[0.0, 0.0], [2.0, 0.0], [0.5, 1.5]])
@@ -25,9 +27,13 @@ def _proposal(eps=0.1, **kw):
 PARENTS = np.array([[1.0, 0.1], [1.99, 0.03], [-0.3, -0.2], [1.3, 1.0], [0.6, 0.5]])
 
 
-def test_nearest_segment_projection():
-    e, s, d = nearest_segment(PARENTS, BASES, np.array(EDGES))
-    assert e[0] == 0 and s[0] == pytest.approx(0.5) and d[0] == pytest.approx(0.1)
+def test_nearest_manifold_projection_and_locate_edge():
+    i, j, s, d = nearest_manifold(PARENTS, BASES, np.array(EDGES))
+    assert (i[0], j[0]) == EDGES[0] and s[0] == pytest.approx(0.5) and d[0] == pytest.approx(0.1)
+    # the proposal's edge row is the nearest manifold's (i, j)
+    e, s_loc, _ = _proposal().locate(PARENTS)
+    assert [EDGES[k] for k in e] == list(zip(i.tolist(), j.tolist(), strict=True))
+    np.testing.assert_array_equal(s_loc, s)
     assert s[2] in (0.0, 1.0)  # clipped: beyond b_0 (a tie between its two edges)
     # brute force over a fine parametrisation of every segment
     tt = np.linspace(0, 1, 20001)
@@ -144,12 +150,10 @@ def test_pose_part_and_determinism():
 
 
 def test_blocked_pairwise_equals_unblocked(monkeypatch):
-    import hand.tracking.proposals as mod
-
     q = _proposal()
     kids = q.propose(np.repeat(PARENTS, 30, axis=0), None, np.random.default_rng(1), None)
     full = q.log_density(kids, PARENTS, None, None)
-    monkeypatch.setattr(mod, "_BLOCK_ENTRIES", 17)
+    monkeypatch.setattr(smc.weighting, "MAX_BLOCK_ENTRIES", 17)
     np.testing.assert_array_equal(q.log_density(kids, PARENTS, None, None), full)
     # the per-parent memo follows the parents' values, not the array object
     moved = PARENTS.copy()

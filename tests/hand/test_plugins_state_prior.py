@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from hand._gaussian import log_add_exp, sq_dist
 from hand.model.joints import JOINT_NAMES
 from hand.tracking.priors import GaussianAXPrior
 from hand.tracking.state_space import StateSpace
@@ -115,14 +114,3 @@ def test_prior_from_sigmas_and_errors():
         GaussianAXPrior(sp, -np.eye(3), pose_cov=np.eye(2))
     with pytest.raises(ValueError, match="new must be"):
         prior.log_density(np.zeros((2, 4)), np.zeros((2, 5)))
-
-
-def test_gaussian_helpers_match_numpy():
-    rng = np.random.default_rng(9)
-    a, b = rng.normal(0, 50, (40, 30)), rng.normal(0, 50, (40, 30))
-    a[0, :3] = -np.inf
-    b[0, :2] = -np.inf
-    np.testing.assert_allclose(log_add_exp(a, b), np.logaddexp(a, b), rtol=0, atol=1e-12)
-    x, y = rng.normal(100, 5, (7, 3)), rng.normal(100, 5, (5, 3))
-    ref = ((x[:, None, :] - y[None, :, :]) ** 2).sum(-1)
-    np.testing.assert_allclose(sq_dist(x, y), ref, rtol=1e-9, atol=1e-9)
