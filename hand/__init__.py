@@ -19,6 +19,7 @@ from hand.model.cardboard import (
     named_pose,
 )
 from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, N_JOINTS, clip_to_limits
+from hand.model.keypoints import KEYPOINT_NAMES, TIP_KEYPOINTS, keypoint_columns, model_keypoints
 from hand.model.kinematics import ArticulatedModel, Projection
 from hand.model.observation import Observation, ObservationPipeline
 from hand.model.overlay import draw_projection, save_gif, save_png
@@ -45,6 +46,8 @@ from hand.motion.trajectory import (
 )
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
+from hand.tracking.keypoint_fit import KeypointFit, fit_state_to_keypoints, fit_to_keypoints
+from hand.tracking.keypoint_terms import KeypointImportance, KeypointLikelihood
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import Partitions, branch_partitions
 from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
@@ -70,4 +73,7 @@ __all__ = [
     "EdgeLikelihood", "SilhouetteLikelihood", "CombinedLikelihood",
     "ScaleMixturePrior", "GaussianScaleMixturePrior", "NaturalPosePrior", "ppca_covariance",
     "Partitions", "branch_partitions",
+    "KEYPOINT_NAMES", "TIP_KEYPOINTS", "keypoint_columns", "model_keypoints",
+    "KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints",
+    "KeypointLikelihood", "KeypointImportance",
 ]  # fmt: skip

@@ -16,8 +16,9 @@ from smc.gaussian import GaussianKernel, as_covariance
 from smc.initial import GaussianInitial
 from smc.interfaces import Initial, Likelihood, Proposal, Recentred, Resampler, TransitionPrior
 from smc.kalman import KalmanResult, kalman_filter, rts_smoother
-from smc.likelihoods import LinearGaussianLikelihood
+from smc.likelihoods import LinearGaussianLikelihood, ProductLikelihood
 from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
+from smc.observation_driven import ImportanceFunction, ObservationDrivenProposal
 from smc.particle_set import ParticleSet
 from smc.proposals import BootstrapProposal, GaussianRandomWalkProposal, proposes_from_prior
 from smc.resampling import (
@@ -54,6 +55,7 @@ from smc.updates import (
 from smc.weighting import WEIGHTINGS, log_mixture_density
 
 __all__ = [
+    "ProductLikelihood", "ObservationDrivenProposal", "ImportanceFunction",
     "AnnealedUpdate",
     "BootstrapProposal",
     "Callback",

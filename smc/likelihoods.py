@@ -9,7 +9,7 @@ import numpy as np
 from smc._checks import as_matrix, check_states
 from smc.gaussian import GaussianKernel, as_covariance
 
-__all__ = ["LinearGaussianLikelihood"]
+__all__ = ["LinearGaussianLikelihood", "ProductLikelihood"]
 
 
 class LinearGaussianLikelihood:
@@ -107,3 +107,50 @@ class LinearGaussianLikelihood:
 
     def __repr__(self) -> str:
         return f"LinearGaussianLikelihood(dim={self.dim}, obs_dim={self.obs_dim})"
+
+
+class ProductLikelihood:
+    """Independent observation terms fused: ``log p(z | x) = sum_k w_k log p_k(z | x)``.
+
+    Implements :class:`smc.Likelihood`. Use it to add a term of another kind (a keypoint
+    detector's, say) to an existing likelihood; a weight below 1 tempers its term.
+
+    Parameters
+    ----------
+    terms : sequence of (Likelihood, float)
+        The terms and their weights (positive).
+
+    Examples
+    --------
+    >>> import numpy as np, smc
+    >>> a = smc.LinearGaussianLikelihood(np.eye(1), np.eye(1))
+    >>> both = ProductLikelihood([(a, 1.0), (a, 0.5)])
+    >>> x = np.zeros((3, 1)); z = np.ones(1)
+    >>> np.allclose(both.log_likelihood(x, z), 1.5 * a.log_likelihood(x, z))
+    True
+    """
+
+    def __init__(self, terms: Any) -> None:
+        terms = list(terms)
+        if not terms:
+            raise ValueError("ProductLikelihood needs at least one (likelihood, weight) term")
+        checked = []
+        for i, term in enumerate(terms):
+            try:
+                lik, weight = term
+            except (TypeError, ValueError):
+                raise TypeError(f"terms[{i}] must be a (likelihood, weight) pair") from None
+            if not callable(getattr(lik, "log_likelihood", None)):
+                raise TypeError(f"terms[{i}] has no log_likelihood(states, observation) method")
+            if not (np.isfinite(weight) and weight > 0):
+                raise ValueError(f"terms[{i}] weight must be a positive number, got {weight}")
+            checked.append((lik, float(weight)))
+        self.terms = checked
+
+    def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``(N, D) -> (N,)``: the weighted sum of the terms' log likelihoods."""
+        total = None
+        for lik, weight in self.terms:
+            value = weight * np.asarray(lik.log_likelihood(states, observation), dtype=float)
+            total = value if total is None else total + value
+        return total

@@ -14,12 +14,19 @@ several configurable segmentations:
     image exceeds ``background_threshold`` (grey or RGB frames).
 ``"otsu"``
     Grey-level threshold by Otsu's method, foreground brighter (or darker) than the rest.
+``"learned"``
+    A :class:`~hand.model.skin.SkinColourModel` learned from a frame where the hand is
+    known (histograms of skin and background chroma; real footage with skin-like
+    backgrounds), thresholded at ``learned_threshold`` after a ``learned_blur`` smoothing.
 ``"none"``
     An empty silhouette (edge-only tracking).
 
 The raw mask is cleaned by a binary opening and closing with a disk of radius
 ``morph_radius``, hole filling, and removal of connected regions smaller than
-``min_region`` pixels.
+``min_region`` pixels; with ``largest_region`` only the largest region is kept (one hand
+in the frame). With ``edge_band > 0`` only the edges within that many pixels of the
+silhouette are kept, which removes the texture of a cluttered background and keeps the
+hand's outline and its inner contours.
 
 Examples
 --------
@@ -37,10 +44,12 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage import color, feature, filters, morphology
 
+from hand.model.skin import SkinColourModel
+
 __all__ = ["Observation", "ObservationPipeline", "SEGMENTATIONS"]
 
 #: The foreground segmentation methods of :class:`ObservationPipeline`.
-SEGMENTATIONS = ("skin", "hsv", "background", "otsu", "none")
+SEGMENTATIONS = ("skin", "hsv", "background", "otsu", "learned", "none")
 
 
 @dataclass
@@ -61,6 +70,11 @@ class Observation:
         The grey-level frame in [0, 1] the edges were found in, in single precision (kept
         for display; no likelihood reads it, and a 300-frame sequence would otherwise hold
         176 MB of it at 320x240).
+    keypoints : ndarray (21, 2) or None
+        Keypoints found in the frame by a detector (``u, v`` pixels in
+        :data:`hand.model.keypoints.KEYPOINT_NAMES` order; NaN rows not found), read by
+        :class:`hand.tracking.keypoint_terms.KeypointLikelihood`; ``None``: no detector or no
+        hand found.
     """
 
     edges: np.ndarray
@@ -68,6 +82,7 @@ class Observation:
     image_shape: tuple[int, int]
     cache: dict = field(default_factory=dict)
     grey: np.ndarray | None = None
+    keypoints: np.ndarray | None = None
 
 
 def _as_float_image(image: np.ndarray) -> np.ndarray:
@@ -110,7 +125,7 @@ class ObservationPipeline:
         ``"rgb"``: run Canny on each colour channel and keep an edge found in any (catches
         boundaries with colour but little brightness contrast); ``"grey"``: on the grey image
         only. Grey frames always use the grey image.
-    segmentation : {"skin", "hsv", "background", "otsu", "none"}
+    segmentation : {"skin", "hsv", "background", "otsu", "learned", "none"}
         Foreground segmentation (see the module notes).
     skin_cb, skin_cr : (min, max)
         YCbCr chroma box for ``"skin"`` (0..255 scale).
@@ -128,6 +143,14 @@ class ObservationPipeline:
         Fill holes in the foreground.
     min_region : int
         Remove foreground regions smaller than this many pixels.
+    skin_model : SkinColourModel, optional
+        The learned colour model for ``"learned"``.
+    learned_threshold, learned_blur : float
+        Log-ratio threshold and Gaussian smoothing (pixels) of ``"learned"``.
+    largest_region : bool
+        Keep only the largest foreground region.
+    edge_band : int
+        Keep only edges within this many pixels of the silhouette (0: all edges).
     """
 
     def __init__(
@@ -150,6 +173,11 @@ class ObservationPipeline:
         morph_radius: int = 1,
         fill_holes: bool = True,
         min_region: int = 30,
+        skin_model: SkinColourModel | None = None,
+        learned_threshold: float = 0.0,
+        learned_blur: float = 1.5,
+        largest_region: bool = False,
+        edge_band: int = 0,
     ) -> None:
         if segmentation not in SEGMENTATIONS:
             raise ValueError(
@@ -163,6 +191,12 @@ class ObservationPipeline:
             )
         if edge_channels not in ("rgb", "grey"):
             raise ValueError(f"edge_channels must be 'rgb' or 'grey', got {edge_channels!r}")
+        if segmentation == "learned" and skin_model is None:
+            raise ValueError(
+                "segmentation='learned' needs a skin_model (hand.model.skin.SkinColourModel)"
+            )
+        if edge_band < 0:
+            raise ValueError(f"edge_band must be >= 0, got {edge_band}")
         if segmentation == "background" and background is None:
             raise ValueError("segmentation='background' needs a background image")
         if otsu_foreground not in ("bright", "dark"):
@@ -187,6 +221,11 @@ class ObservationPipeline:
         self.morph_radius = int(morph_radius)
         self.fill_holes = bool(fill_holes)
         self.min_region = int(min_region)
+        self.skin_model = skin_model
+        self.learned_threshold = float(learned_threshold)
+        self.learned_blur = float(learned_blur)
+        self.largest_region = bool(largest_region)
+        self.edge_band = int(edge_band)
 
     # ------------------------------------------------------------------ parts
     def edges(self, image: np.ndarray) -> np.ndarray:
@@ -210,7 +249,7 @@ class ObservationPipeline:
         mode = self.segmentation
         if mode == "none":
             return np.zeros(image.shape[:2], dtype=bool)
-        if mode in ("skin", "hsv") and image.ndim != 3:
+        if mode in ("skin", "hsv", "learned") and image.ndim != 3:
             raise ValueError(
                 f"segmentation={mode!r} needs a colour (H, W, 3) frame; for grey frames use "
                 "'background' or 'otsu'"
@@ -222,6 +261,11 @@ class ObservationPipeline:
                 (cb >= self.skin_cb[0]) & (cb <= self.skin_cb[1])
                 & (cr >= self.skin_cr[0]) & (cr <= self.skin_cr[1])
             )  # fmt: skip
+        if mode == "learned":
+            ratio = self.skin_model.log_ratio(image)
+            if self.learned_blur > 0:
+                ratio = ndi.gaussian_filter(ratio, self.learned_blur)
+            return ratio > self.learned_threshold
         if mode == "hsv":
             hsv = color.rgb2hsv(image)
             h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
@@ -262,6 +306,8 @@ class ObservationPipeline:
             lab, n = ndi.label(mask)
             sizes = np.bincount(lab.ravel())
             keep = sizes >= self.min_region
+            if self.largest_region:
+                keep &= sizes == sizes[1:].max()
             keep[0] = False
             mask = keep[lab]
         return mask.astype(bool)
@@ -285,9 +331,13 @@ class ObservationPipeline:
         """
         img = _as_float_image(image)
         grey = color.rgb2gray(img) if img.ndim == 3 else img
+        silhouette = self.silhouette(img)
+        edges = self.edges(img)
+        if self.edge_band > 0:
+            edges &= ndi.binary_dilation(silhouette, iterations=self.edge_band)
         return Observation(
-            edges=self.edges(img),
-            silhouette=self.silhouette(img),
+            edges=edges,
+            silhouette=silhouette,
             image_shape=(int(img.shape[0]), int(img.shape[1])),
             grey=grey.astype(np.float32),
         )

@@ -1,0 +1,306 @@
+"""Fit the cardboard hand to 2-D keypoints: proportions, similarity pose and joint angles.
+
+The usual manual start of a tracker: someone (or a detector) marks the 21 keypoints of
+:data:`hand.model.keypoints.KEYPOINT_NAMES` in the first frame, and the model is fitted to
+them. The fit is a bounded nonlinear least-squares problem (``scipy.optimize.least_squares``,
+trust-region reflective) over the similarity pose ``[tx, ty, rotation, log_scale]`` and the
+20 joint angles within their limits, with a weak pull of the angles towards a rest posture
+(``prior_sigma_deg``) that settles what 2-D points leave open (a finger flexed towards the
+camera and one bent back project alike; the joint limits and the pull choose the natural
+one). The hand length is the fitted scale times the model's nominal length; the breadth ratio
+HB/HL, which a similarity cannot absorb, is chosen from a grid of anthropometric values
+(Buchholz et al. 1992 give 0.455 for an average adult) by the residual.
+
+Examples
+--------
+>>> from hand.model.cardboard import cardboard_hand, named_pose
+>>> from hand.model.kinematics import ArticulatedModel
+>>> from hand.model.keypoints import model_keypoints
+>>> truth = ArticulatedModel(cardboard_hand(hand_length=180, handedness="left"))
+>>> kp = model_keypoints(truth.project(named_pose("open"), [128, 130, 0.2, 1.0]))[0]
+>>> fit = fit_to_keypoints(kp)  # handedness="auto": tries both
+>>> round(fit.hand_length), fit.handedness, fit.rms_px < 1.0
+(180, 'left', True)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from hand.model.cardboard import BREADTH_RATIO, DEFAULT_HAND_LENGTH, HAND_POSES, cardboard_hand
+from hand.model.joints import JOINT_NAMES
+from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
+from hand.model.kinematics import ArticulatedModel
+
+__all__ = ["KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS"]
+
+#: Breadth ratios HB/HL tried by :func:`fit_to_keypoints` (adult hands span about 0.40-0.55).
+BREADTH_RATIOS: tuple[float, ...] = (0.40, 0.43, BREADTH_RATIO, 0.48, 0.51, 0.54)
+
+
+@dataclass(frozen=True)
+class KeypointFit:
+    """The cardboard hand fitted to one frame's keypoints.
+
+    Attributes
+    ----------
+    hand_length, hand_breadth : float
+        HL and HB in pixels (pose scale 1).
+    handedness : str
+    pose : ndarray (4,)
+        ``[tx, ty, rotation_rad, scale]`` with scale 1 (the size is in ``hand_length``).
+    joint_angles : ndarray (20,)
+        Degrees, :data:`hand.model.joints.JOINT_NAMES` order.
+    residuals_px : ndarray (21,)
+        Distance of each fitted model keypoint to its target (NaN where the target was
+        missing).
+    """
+
+    hand_length: float
+    hand_breadth: float
+    handedness: str
+    pose: np.ndarray
+    joint_angles: np.ndarray
+    residuals_px: np.ndarray
+
+    @property
+    def rms_px(self) -> float:
+        """Root-mean-square keypoint residual over the keypoints given (pixels)."""
+        r = self.residuals_px[np.isfinite(self.residuals_px)]
+        return float(np.sqrt(np.mean(r**2)))
+
+    def spec(self):  # -> ArticulatedSpec
+        """The fitted hand's :class:`~hand.model.spec.ArticulatedSpec`."""
+        return cardboard_hand(self.hand_length, self.hand_breadth, handedness=self.handedness)
+
+
+def _check_keypoints(keypoints: np.ndarray) -> np.ndarray:
+    kp = np.asarray(keypoints, dtype=float)
+    if kp.shape != (len(KEYPOINT_NAMES), 2):
+        raise ValueError(
+            f"keypoints must have shape ({len(KEYPOINT_NAMES)}, 2) (u, v of {KEYPOINT_NAMES[0]}, "
+            f"{KEYPOINT_NAMES[1]}, ...), got {kp.shape}"
+        )
+    given = np.isfinite(kp).all(axis=1)
+    if given.sum() < 6:
+        raise ValueError(f"need at least 6 keypoints with finite u, v to fit, got {given.sum()}")
+    return kp
+
+
+def _initial_similarity(kp: np.ndarray, given: np.ndarray) -> tuple[float, float, float, float]:
+    """Translation, rotation and hand length from the wrist-to-middle-MCP axis."""
+    wrist, mcp = kp[0], kp[KEYPOINT_NAMES.index("middle_mcp")]
+    if given[0] and given[KEYPOINT_NAMES.index("middle_mcp")]:
+        axis = mcp - wrist
+        length = float(np.hypot(*axis)) / 0.446  # the middle MCP sits 0.446 HL from the wrist
+        rotation = float(np.arctan2(-axis[0], -axis[1]))  # fingers up in the image = 0
+        centre = wrist + axis / 0.446 * 0.5  # the model origin, half a hand length out
+    else:
+        pts = kp[given]
+        centre = pts.mean(axis=0)
+        length = float(np.ptp(pts, axis=0).max())
+        rotation = 0.0
+    return float(centre[0]), float(centre[1]), rotation, max(length, 1.0)
+
+
+def fit_to_keypoints(
+    keypoints: np.ndarray,
+    *,
+    handedness: str = "auto",
+    breadth_ratios: tuple[float, ...] = BREADTH_RATIOS,
+    rest_angles: np.ndarray | None = None,
+    prior_sigma_deg: float = 40.0,
+) -> KeypointFit:
+    """Fit hand proportions, similarity pose and joint angles to 21 2-D keypoints.
+
+    Parameters
+    ----------
+    keypoints : ndarray (21, 2)
+        ``(u, v)`` in pixels, :data:`hand.model.keypoints.KEYPOINT_NAMES` order; NaN rows
+        are missing points (at least 6 must be given).
+    handedness : {"auto", "right", "left"}
+        A right hand seen palm-on has its thumb on the image right; ``"auto"`` fits both
+        and keeps the better.
+    breadth_ratios : tuple of float
+        HB/HL values tried; the one with the smallest residual is kept.
+    rest_angles : ndarray (20,), optional
+        The posture the angles are pulled towards (default all zero: the open hand).
+    prior_sigma_deg : float
+        Strength of that pull: one ``prior_sigma_deg`` off costs as much as one pixel of
+        keypoint error per keypoint (weak: it only settles what the points leave open).
+
+    Returns
+    -------
+    KeypointFit
+    """
+    if handedness == "auto":
+        fits = [
+            fit_to_keypoints(
+                keypoints, handedness=side, breadth_ratios=breadth_ratios,
+                rest_angles=rest_angles, prior_sigma_deg=prior_sigma_deg,
+            )  # fmt: skip
+            for side in ("right", "left")
+        ]
+        return min(fits, key=lambda f: f.rms_px)
+    if handedness not in ("right", "left"):
+        raise ValueError(f"handedness must be 'auto', 'right' or 'left', got {handedness!r}")
+    kp = _check_keypoints(keypoints)
+    given = np.isfinite(kp).all(axis=1)
+    if not breadth_ratios:
+        raise ValueError("breadth_ratios must name at least one HB/HL ratio")
+    if prior_sigma_deg <= 0:
+        raise ValueError(f"prior_sigma_deg must be positive, got {prior_sigma_deg}")
+    rest = np.zeros(len(JOINT_NAMES)) if rest_angles is None else np.asarray(rest_angles, float)
+    if rest.shape != (len(JOINT_NAMES),):
+        raise ValueError(f"rest_angles must have shape ({len(JOINT_NAMES)},), got {rest.shape}")
+    tx, ty, rot, length = _initial_similarity(kp, given)
+    target = kp[given]
+
+    def solve(ratio: float, x0: np.ndarray) -> tuple[float, np.ndarray]:
+        model = ArticulatedModel(
+            cardboard_hand(DEFAULT_HAND_LENGTH, ratio * DEFAULT_HAND_LENGTH, handedness=handedness)
+        )
+        return _solve(model, target, given, x0, rest, prior_sigma_deg)
+
+    # Several starting postures (the named poses span open to fist), the best one then
+    # refined at every breadth ratio: from the open hand alone a fist falls into a local
+    # minimum with the fingers folded back.
+    similarity = [tx, ty, rot, np.log(length / DEFAULT_HAND_LENGTH)]
+    starts = [np.concatenate([similarity, angles]) for angles in start_poses(rest)]
+    cost, x = min((solve(BREADTH_RATIO, x0) for x0 in starts), key=lambda cx: cx[0])
+    best_ratio = BREADTH_RATIO
+    for ratio in breadth_ratios:
+        if ratio != BREADTH_RATIO:
+            c, xr = solve(ratio, x)
+            if c < cost:
+                cost, x, best_ratio = c, xr, ratio
+    scale = float(np.exp(x[3]))
+    fit_model = ArticulatedModel(
+        cardboard_hand(
+            DEFAULT_HAND_LENGTH * scale, best_ratio * DEFAULT_HAND_LENGTH * scale,
+            handedness=handedness,
+        )
+    )
+    pose = np.array([x[0], x[1], x[2], 1.0])
+    pts = model_keypoints(fit_model.project(x[4:], pose))[0]
+    res = np.full(len(KEYPOINT_NAMES), np.nan)
+    res[given] = np.hypot(*(pts[given] - target).T)
+    return KeypointFit(
+        hand_length=DEFAULT_HAND_LENGTH * scale,
+        hand_breadth=best_ratio * DEFAULT_HAND_LENGTH * scale,
+        handedness=handedness,
+        pose=pose,
+        joint_angles=np.asarray(x[4:], float),
+        residuals_px=res,
+    )
+
+
+def _stacked_residuals(
+    model: ArticulatedModel,
+    x: np.ndarray,
+    target: np.ndarray,
+    given: np.ndarray,
+    rest: np.ndarray,
+    prior_sigma_deg: float,
+) -> np.ndarray:
+    """Residuals of M parameter vectors at once: ``(M, 4 + J) -> (M, 2 G + J)``."""
+    pose = np.column_stack([x[:, 0], x[:, 1], x[:, 2], np.exp(x[:, 3])])
+    pts = model_keypoints(model.project(x[:, 4:], pose))[:, given]
+    prior = np.sqrt(given.sum()) * (x[:, 4:] - rest) / prior_sigma_deg
+    return np.concatenate([(pts - target).reshape(len(x), -1), prior], axis=1)
+
+
+def _solve(
+    model: ArticulatedModel,
+    target: np.ndarray,
+    given: np.ndarray,
+    x0: np.ndarray,
+    rest: np.ndarray,
+    prior_sigma_deg: float,
+    max_nfev: int = 300,
+) -> tuple[float, np.ndarray]:
+    """Bounded least squares from ``x0``; the Jacobian by forward differences, all columns
+    projected in one call (the model is vectorised over poses)."""
+    rest = np.clip(rest, model.lower, model.upper)
+    lower = np.concatenate([[-np.inf] * 4, model.lower])
+    upper = np.concatenate([[np.inf] * 4, model.upper])
+    step = np.concatenate([[1e-3, 1e-3, 1e-5, 1e-5], np.full(model.n_joints, 1e-3)])
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        return _stacked_residuals(model, x[None], target, given, rest, prior_sigma_deg)[0]
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        # step away from an upper bound so every probe stays feasible
+        h = np.where(x + step > upper, -step, step)
+        probes = np.vstack([x, x + np.diag(h)])
+        r = _stacked_residuals(model, probes, target, given, rest, prior_sigma_deg)
+        return ((r[1:] - r[0]) / h[:, None]).T
+
+    x0 = np.concatenate([x0[:4], np.clip(x0[4:], model.lower, model.upper)])
+    sol = least_squares(fun, x0, jac=jac, bounds=(lower, upper), x_scale="jac", max_nfev=max_nfev)
+    return float(sol.cost), sol.x
+
+
+def fit_state_to_keypoints(
+    model: ArticulatedModel,
+    keypoints: np.ndarray,
+    start: np.ndarray,
+    *,
+    rest_angles: np.ndarray | None = None,
+    prior_sigma_deg: float = 40.0,
+    max_nfev: int = 60,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Refit pose and joint angles of a model of known proportions.
+
+    The per-frame fit of detected keypoints (the proportions come from the first frame's
+    :func:`fit_to_keypoints`; ``start`` is the previous frame's fit). The solver runs from
+    ``start`` and from each of :func:`start_poses` at ``start``'s similarity, and the best
+    solution is kept.
+
+    Parameters
+    ----------
+    model : ArticulatedModel
+        The cardboard hand with the fitted proportions.
+    keypoints : ndarray (21, 2)
+        Targets (NaN rows missing).
+    start : ndarray (24,)
+        ``[tx, ty, rotation, log_scale, 20 joint angles]``.
+    rest_angles, prior_sigma_deg
+        As in :func:`fit_to_keypoints`.
+    max_nfev : int
+        Most residual evaluations.
+
+    Returns
+    -------
+    x : ndarray (24,)
+        The fitted ``[tx, ty, rotation, log_scale, angles]``.
+    residuals_px : ndarray (21,)
+        Per keypoint (NaN where missing).
+    rms_px : float
+    """
+    kp = _check_keypoints(keypoints)
+    given = np.isfinite(kp).all(axis=1)
+    rest = np.zeros(model.n_joints) if rest_angles is None else np.asarray(rest_angles, float)
+    start = np.asarray(start, dtype=float)
+    if start.shape != (4 + model.n_joints,):
+        raise ValueError(f"start must have shape ({4 + model.n_joints},), got {start.shape}")
+    # the previous frame's fit, and the named poses at its similarity: a warm start alone
+    # stays folded back when the hand closes into a fist within a few frames
+    starts = [start] + [np.concatenate([start[:4], a]) for a in start_poses(rest)]
+    _, x = min(
+        (_solve(model, kp[given], given, s, rest, prior_sigma_deg, max_nfev) for s in starts),
+        key=lambda cx: cx[0],
+    )
+    pose = np.array([x[0], x[1], x[2], np.exp(x[3])])
+    pts = model_keypoints(model.project(x[4:], pose))[0]
+    res = np.full(len(KEYPOINT_NAMES), np.nan)
+    res[given] = np.hypot(*(pts[given] - kp[given]).T)
+    return x, res, float(np.sqrt(np.nanmean(res**2)))
+
+
+def start_poses(rest: np.ndarray) -> list[np.ndarray]:
+    """Starting postures of the fit: the rest posture and the named poses."""
+    return [np.asarray(rest, float)] + [HAND_POSES[name] for name in sorted(HAND_POSES)]

@@ -1,0 +1,180 @@
+"""Detected keypoints in the filter: a likelihood term and an importance function.
+
+A keypoint detector (for example MediaPipe Hands, :mod:`hand.detectors`) puts 21 points into
+each :class:`~hand.model.observation.Observation` (``observation.keypoints``). Two plug-ins
+use them, fused with the edge and silhouette terms by the same :mod:`smc` machinery:
+
+* :class:`KeypointLikelihood`: a robust (Student-t) term in the distance between each
+  hypothesis's model keypoints (:func:`hand.model.keypoints.model_keypoints`) and the
+  detected ones. Heavy tails, because a detector is sometimes wrong by a whole finger.
+* :class:`KeypointImportance`: the importance function ``g(x | z)`` of
+  :class:`smc.ObservationDrivenProposal` (ICONDENSATION): the state fitted to the detected
+  keypoints (:func:`hand.tracking.keypoint_fit.fit_state_to_keypoints`, warm-started from
+  the previous frame's fit), with a Gaussian spread around it.
+
+Both do nothing on a frame without keypoints (the term is 0; the importance function
+declines, so the proposal is the dynamics).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
+from hand.tracking.keypoint_fit import fit_state_to_keypoints
+from hand.tracking.state_space import StateSpace
+
+__all__ = ["KeypointLikelihood", "KeypointImportance"]
+
+_N_KP = len(KEYPOINT_NAMES)
+
+
+def _detected(observation: Any) -> np.ndarray | None:
+    kp = getattr(observation, "keypoints", None)
+    if kp is None:
+        return None
+    kp = np.asarray(kp, dtype=float)
+    if kp.shape != (_N_KP, 2):
+        raise ValueError(f"observation.keypoints must have shape ({_N_KP}, 2), got {kp.shape}")
+    return kp if np.isfinite(kp).all(axis=1).any() else None
+
+
+class KeypointLikelihood:
+    """``log p(keypoints | x)``: independent 2-D Student-t errors per keypoint.
+
+    Implements :class:`smc.Likelihood`.
+
+    Parameters
+    ----------
+    model
+        The :class:`hand.ArticulatedModel` (a cardboard hand).
+    state_space
+        How states map to joint angles and pose.
+    sigma_px : float
+        Scale of a keypoint's error (detector error and model mismatch together).
+    dof : float
+        Degrees of freedom of the t distribution (small: heavy tails, robust to a detector's
+        occasional wrong finger).
+    weight : float
+        Multiplies the log likelihood (a tempering of this term alone).
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        state_space: StateSpace,
+        *,
+        sigma_px: float = 8.0,
+        dof: float = 4.0,
+        weight: float = 1.0,
+    ) -> None:
+        for name, value in (("sigma_px", sigma_px), ("dof", dof), ("weight", weight)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value}")
+        self.model = model
+        self.state_space = state_space
+        self.sigma_px = float(sigma_px)
+        self.dof = float(dof)
+        self.weight = float(weight)
+
+    def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
+        """``(N, D) -> (N,)``; zeros on a frame without keypoints."""
+        states = np.asarray(states, dtype=float)
+        kp = _detected(observation)
+        if kp is None:
+            return np.zeros(len(states))
+        given = np.isfinite(kp).all(axis=1)
+        angles, pose = self.state_space.to_render(states)
+        pts = model_keypoints(self.model.project(angles, pose))[:, given]
+        d2 = ((pts - kp[given]) ** 2).sum(axis=2) / self.sigma_px**2
+        # 2-D t density, up to a constant: -(dof + 2) / 2 * log(1 + d^2 / dof)
+        return -self.weight * 0.5 * (self.dof + 2.0) * np.log1p(d2 / self.dof).sum(axis=1)
+
+
+class KeypointImportance:
+    """``g(x | z)``: a Gaussian around the state fitted to the frame's detected keypoints.
+
+    Implements :class:`smc.ImportanceFunction` (for :class:`smc.ObservationDrivenProposal`).
+
+    Parameters
+    ----------
+    model
+        The :class:`hand.ArticulatedModel` with the hand's fitted proportions.
+    state_space
+        A ``pose="similarity"`` state space.
+    start : ndarray (D,)
+        A state to start the first fit from (the initial state); later fits start from the
+        previous frame's.
+    sigma_deg : float
+        Spread per joint (degrees; pushed into configuration space for a configuration
+        state space).
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale : float
+        Spread of the global pose.
+    max_rms_px : float
+        A fit whose RMS keypoint residual exceeds this is not trusted (the frame is declined).
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        state_space: StateSpace,
+        start: np.ndarray,
+        *,
+        sigma_deg: float = 6.0,
+        sigma_translation_px: float = 4.0,
+        sigma_rotation_rad: float = 0.05,
+        sigma_log_scale: float = 0.03,
+        max_rms_px: float = 25.0,
+    ) -> None:
+        if state_space.pose != "similarity":
+            raise ValueError("KeypointImportance needs a state space with pose='similarity'")
+        start = np.asarray(start, dtype=float)
+        if start.shape != (state_space.dim,):
+            raise ValueError(f"start must have shape ({state_space.dim},), got {start.shape}")
+        self.model = model
+        self.state_space = state_space
+        angles, pose = state_space.to_render(start[None])
+        self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], angles[0]])
+        sd = np.empty(state_space.dim)
+        p = state_space.pose_dim
+        sd[:p] = (sigma_translation_px, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+        joint_cov = np.eye(state_space.n_joints) * sigma_deg**2
+        sd[p:] = np.sqrt(np.diag(state_space.joint_covariance_to_articulation(joint_cov)))
+        self.sd = sd
+        self.max_rms_px = float(max_rms_px)
+
+    def fitted_state(self, observation: Any) -> np.ndarray | None:
+        """The state fitted to the observation's keypoints (memoised on the observation)."""
+        cache = getattr(observation, "cache", None)
+        key = ("KeypointImportance", id(self))
+        if cache is not None and key in cache:
+            return cache[key]
+        kp = _detected(observation)
+        state = None
+        if kp is not None:
+            x, _, rms = fit_state_to_keypoints(self.model, kp, self._last)
+            if rms <= self.max_rms_px:
+                self._last = x
+                pose = np.array([[x[0], x[1], x[2], np.exp(x[3])]])
+                state = self.state_space.from_render(x[None, 4:], pose)[0]
+        if cache is not None:
+            cache[key] = state
+        return state
+
+    def sample(self, n: int, observation: Any, rng: np.random.Generator) -> np.ndarray | None:
+        """``n`` states around the fitted state, or ``None`` without a trusted fit."""
+        mean = self.fitted_state(observation)
+        if mean is None:
+            return None
+        return mean + rng.standard_normal((int(n), mean.shape[0])) * self.sd
+
+    def log_density(self, states: np.ndarray, observation: Any) -> np.ndarray | None:
+        """Diagonal-Gaussian log density ``(N,)``, or ``None`` without a trusted fit."""
+        mean = self.fitted_state(observation)
+        if mean is None:
+            return None
+        z = (np.asarray(states, dtype=float) - mean) / self.sd
+        norm = np.log(self.sd).sum() + 0.5 * len(mean) * np.log(2 * np.pi)
+        return -0.5 * (z**2).sum(axis=1) - norm

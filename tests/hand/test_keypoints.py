@@ -1,0 +1,137 @@
+"""Keypoints of the cardboard hand, the fit to 2-D keypoints, the keypoint terms, skin colour."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage as ndi
+
+from hand import (
+    FINGERS,
+    KEYPOINT_NAMES,
+    ArticulatedModel,
+    KeypointImportance,
+    KeypointLikelihood,
+    ObservationPipeline,
+    StateSpace,
+    cardboard_hand,
+    fit_state_to_keypoints,
+    fit_to_keypoints,
+    keypoint_columns,
+    model_keypoints,
+    named_pose,
+    render_silhouettes,
+)
+from hand.model.observation import Observation
+from hand.model.skin import SkinColourModel
+
+
+def _truth(handedness="left", hl=190.0, ratio=0.48, pose_name="pinch", pose=(130, 128, 0.3, 1.0)):
+    model = ArticulatedModel(cardboard_hand(hl, ratio * hl, handedness=handedness))
+    angles = named_pose(pose_name)
+    return model, angles, np.asarray(pose, float), model_keypoints(model.project(angles, pose))[0]
+
+
+def test_keypoints_are_the_model_joints():
+    model, angles, pose, kp = _truth()
+    proj = model.project(angles, pose)
+    names = proj.link_names
+    assert kp.shape == (21, 2) and len(KEYPOINT_NAMES) == 21
+    tips = [KEYPOINT_NAMES.index(f"{f}_tip") for f in FINGERS]
+    np.testing.assert_allclose(kp[tips], proj.end_effector_tips[0])
+    np.testing.assert_allclose(kp[KEYPOINT_NAMES.index("index_pip")],
+                               proj.base[0, names.index("index_middle")])  # fmt: skip
+    np.testing.assert_allclose(kp[KEYPOINT_NAMES.index("thumb_mcp")],
+                               proj.base[0, names.index("thumb_metacarpal")])  # fmt: skip
+    palm = names.index("palm")
+    np.testing.assert_allclose(kp[0], proj.quads[0, palm, :2].mean(axis=0))
+    assert keypoint_columns()[:3] == ["wrist_u", "wrist_v", "thumb_mcp_u"]
+
+
+def test_fit_recovers_proportions_pose_and_points():
+    _, _, pose, kp = _truth()
+    fit = fit_to_keypoints(kp, handedness="left")
+    assert fit.rms_px < 1.5
+    assert abs(fit.hand_length - 190.0) < 4.0
+    assert abs(fit.pose[2] - pose[2]) < 0.05
+    np.testing.assert_allclose(fit.pose[:2], pose[:2], atol=3.0)
+
+
+def test_wrong_handedness_fits_worse_and_missing_points_are_allowed():
+    _, _, _, kp = _truth()
+    right = fit_to_keypoints(kp, handedness="right")
+    auto = fit_to_keypoints(kp)
+    assert auto.handedness == "left" and right.rms_px > 3 * auto.rms_px + 3
+    partial = kp.copy()
+    partial[[2, 7, 13]] = np.nan
+    fit = fit_to_keypoints(partial, handedness="left")
+    assert np.isnan(fit.residuals_px[[2, 7, 13]]).all() and fit.rms_px < 2.0
+    with pytest.raises(ValueError, match=r"shape \(21, 2\)"):
+        fit_to_keypoints(kp[:20])
+    with pytest.raises(ValueError, match="at least 6"):
+        fit_to_keypoints(np.full((21, 2), np.nan))
+
+
+def test_refit_from_the_previous_frame():
+    model, angles, pose, kp = _truth(pose_name="fist")
+    start = np.concatenate([pose[:3] + [6, -5, 0.1], [0.05], named_pose("open")])
+    x, res, rms = fit_state_to_keypoints(model, kp, start)
+    assert rms < 3.0 and res.shape == (21,)
+
+
+def test_keypoint_likelihood_is_the_t_density_and_silent_without_points():
+    model, angles, pose, kp = _truth()
+    space = StateSpace.joint_space(model.joint_names, pose="similarity")
+    states = space.from_render(np.stack([angles, angles]), np.stack([pose, pose + [5, 0, 0, 0]]))
+    obs = Observation(np.zeros((256, 256), bool), np.zeros((256, 256), bool), (256, 256))
+    lik = KeypointLikelihood(model, space, sigma_px=5.0, dof=4.0)
+    np.testing.assert_array_equal(lik.log_likelihood(states, obs), [0.0, 0.0])
+    obs.keypoints = kp
+    ll = lik.log_likelihood(states, obs)
+    # every point 5 px off in the second state: 21 * -(4 + 2) / 2 * log(1 + 1 / 4)
+    np.testing.assert_allclose(ll, [0.0, -21 * 3.0 * np.log1p(0.25)], atol=1e-9)
+    obs.keypoints = kp.copy()
+    obs.keypoints[:10] = np.nan
+    np.testing.assert_allclose(lik.log_likelihood(states, obs)[1], -11 * 3.0 * np.log1p(0.25))
+
+
+def test_keypoint_importance_centres_on_the_fit_and_declines_without_points():
+    model, angles, pose, kp = _truth()
+    space = StateSpace.joint_space(model.joint_names, pose="similarity")
+    start = space.from_render(named_pose("open")[None], pose[None])[0]
+    imp = KeypointImportance(model, space, start)
+    blank = Observation(np.zeros((8, 8), bool), np.zeros((8, 8), bool), (8, 8))
+    rng = np.random.default_rng(0)
+    assert imp.sample(5, blank, rng) is None and imp.log_density(start[None], blank) is None
+    obs = Observation(np.zeros((8, 8), bool), np.zeros((8, 8), bool), (8, 8), keypoints=kp)
+    draws = imp.sample(4000, obs, rng)
+    fitted = imp.fitted_state(obs)
+    ang, pos = space.to_render(fitted[None])
+    assert np.abs(model_keypoints(model.project(ang, pos))[0] - kp).max() < 3.0
+    assert np.all(np.abs(draws.mean(axis=0) - fitted) < 4 * imp.sd / np.sqrt(4000))
+    logd = imp.log_density(draws[:3], obs)
+    z = (draws[:3] - fitted) / imp.sd
+    expect = -0.5 * (z**2).sum(1) - np.log(imp.sd).sum() - 0.5 * len(fitted) * np.log(2 * np.pi)
+    np.testing.assert_allclose(logd, expect)
+
+
+def test_learned_skin_segments_the_hand_against_a_skin_like_background():
+    rng = np.random.default_rng(1)
+    model, angles, pose, _ = _truth(pose=(128, 128, 0.0, 1.0))
+    hand = render_silhouettes(model.project(angles, pose), (256, 256))[0]
+    frame = np.empty((256, 256, 3))
+    frame[:] = (0.55, 0.45, 0.35)  # brownish, inside the fixed YCbCr skin box
+    frame[:, :40] = (0.1, 0.3, 0.8)
+    frame[hand] = (0.85, 0.55, 0.45)
+    frame = np.clip(frame + 0.01 * rng.standard_normal(frame.shape), 0, 1)
+    fixed = ObservationPipeline(segmentation="skin").process(frame)
+    skin = SkinColourModel.learn(frame, hand)
+    learned = ObservationPipeline(
+        segmentation="learned", skin_model=skin, largest_region=True, edge_band=4
+    ).process(frame)
+    iou = lambda m: (m & hand).sum() / (m | hand).sum()  # noqa: E731
+    assert iou(learned.silhouette) > 0.9 > iou(fixed.silhouette) + 0.2
+    far = ~ndi.binary_dilation(hand, iterations=8)  # edges far from the hand go with edge_band
+    assert learned.edges[far].sum() == 0 < fixed.edges[far].sum()
+    with pytest.raises(ValueError, match="skin_model"):
+        ObservationPipeline(segmentation="learned")
