@@ -6,7 +6,7 @@ translation, in-plane rotation and scale) at 320x240, times
 * ours: ``ArticulatedModel.project`` (vectorised over poses) + ``render_labels`` (row spans,
   no loop over poses or pixels), in blocks of at most 1000 poses so memory stays bounded;
 * the reference: the straightforward per-pose implementation measured in the same run,
-  ``ArticulatedModel.project_reference`` + ``render_labels_reference`` (a Python loop over
+  ``hand.testing.project_reference`` + ``render_labels_reference`` (a Python loop over
   poses and links, one ``skimage.draw.polygon`` per link, a depth buffer). Its cost is linear
   in N, so for large N it is timed on a subsample of poses and scaled per pose (printed).
 
@@ -28,7 +28,8 @@ import numpy as np
 
 from hand.model.cardboard import cardboard_hand
 from hand.model.kinematics import ArticulatedModel
-from hand.model.render import render_labels, render_labels_reference, silhouette_area
+from hand.model.render import render_labels, silhouette_area
+from hand.testing import project_reference, render_labels_reference
 
 SHAPE = (240, 320)
 BLOCK = 1000
@@ -65,7 +66,7 @@ def area_only(model, q, pose) -> None:
 
 
 def reference(model, q, pose, part: str = "all") -> None:
-    proj = model.project_reference(q, pose)
+    proj = project_reference(model, q, pose)
     if part == "all":
         render_labels_reference(proj, SHAPE)
 

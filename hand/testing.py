@@ -1,4 +1,14 @@
-"""Per-hypothesis reference implementations of the likelihood terms, for tests and benchmarks.
+"""Reference implementations of the fast paths, for tests and benchmarks: plain loops.
+
+Every vectorised or compiled computation of the package has its straightforward twin here,
+sharing no arithmetic with it, only the definitions:
+
+- :func:`project_reference`: :meth:`hand.model.kinematics.ArticulatedModel.project`, pose by
+  pose, link by link and joint by joint (rotations from ``scipy.spatial.transform``);
+- :func:`render_labels_reference`: :func:`hand.model.render.render_labels`, one
+  ``skimage.draw.polygon`` per pose and link composited with a depth buffer;
+- :func:`log_likelihood_reference` and the per-term functions: the likelihoods, hypothesis by
+  hypothesis.
 
 The likelihoods (:mod:`hand.tracking.edge`, :mod:`hand.tracking.silhouette`,
 :mod:`hand.tracking.combined`) run in compiled loops over all hypotheses at once
@@ -18,18 +28,140 @@ from typing import Any
 
 import numpy as np
 from scipy.ndimage import gaussian_filter
+from scipy.spatial.transform import Rotation
+from skimage.draw import polygon as _sk_polygon
 
+from hand.model.kinematics import ArticulatedModel, Projection
+from hand.model.render import DEFAULT_IMAGE_SHAPE, _check, _shape, label_dtype
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import _LATERALS, EdgeLikelihood, line_taps
 from hand.tracking.occlusion import _image_field, _ProjectedLikelihood, occludes
 from hand.tracking.silhouette import SilhouetteLikelihood
 
 __all__ = [
+    "project_reference",
+    "render_labels_reference",
     "log_likelihood_reference",
     "edge_log_likelihood_reference",
     "silhouette_log_likelihood_reference",
     "combined_log_likelihood_reference",
 ]
+
+
+def project_reference(
+    model: ArticulatedModel, joint_angles: np.ndarray, pose: np.ndarray, *, clip: bool = False
+) -> Projection:
+    """Straightforward per-pose implementation of :meth:`ArticulatedModel.project`.
+
+    Loops over poses, links and joints in Python; rotations come from
+    ``scipy.spatial.transform.Rotation`` and the camera from an explicit 2-D rotation, so
+    it shares no arithmetic with the compiled path.
+
+    Parameters
+    ----------
+    model
+        The compiled articulated model.
+    joint_angles
+        ``(N, J)`` degrees (a single ``(J,)`` row is N = 1).
+    pose
+        ``(N, 2)`` ``[tx, ty]`` or ``(N, 4)`` ``[tx, ty, rotation_rad, scale]``; one row is
+        used for all N.
+    clip
+        Clip the joint angles to the limits first.
+
+    Returns
+    -------
+    Projection
+        What ``model.project(joint_angles, pose, clip=clip)`` computes.
+    """
+    q = model.clip(joint_angles) if clip else model._angles(joint_angles)
+    n, n_links = q.shape[0], model.n_links
+    tx, ty, rot, scale = model._pose(pose, n)
+    quads = np.empty((n, n_links, 4, 2))
+    base_img = np.empty((n, n_links, 2))
+    tip_img = np.empty((n, n_links, 2))
+    depth = np.empty((n, n_links))
+    facing = np.empty((n, n_links))
+    for p in range(n):
+        c, s = np.cos(rot[p]), np.sin(rot[p])
+        screen = np.array([[c, -s], [s, c]])  # counter-clockwise in a y-up screen
+
+        def to_image(point: np.ndarray, p: int = p, screen: np.ndarray = screen) -> np.ndarray:
+            right_up = screen @ np.array([-point[1], point[0]])  # (x right, y up)
+            return np.array([tx[p], ty[p]]) + scale[p] * np.array([right_up[0], -right_up[1]])
+
+        frames: dict[int, np.ndarray] = {}
+        origins: dict[int, np.ndarray] = {}
+        for i, link in enumerate(model._links):
+            parent_frame = np.eye(3) if link.parent < 0 else frames[link.parent]
+            parent_origin = np.zeros(3) if link.parent < 0 else origins[link.parent]
+            origin = parent_origin + parent_frame @ link.offset
+            rest = Rotation.from_euler("z", link.rest_angle, degrees=True).as_matrix()
+            frame = parent_frame @ rest
+            for joint in link.joints:
+                angle = np.radians(q[p, joint.column])
+                frame = frame @ Rotation.from_rotvec(joint.axis * angle).as_matrix()
+            frames[i], origins[i] = frame, origin
+            tip = origin + link.length * frame[:, 0]
+            lateral = frame[:, 1]
+            corners = [
+                origin + link.half_base * lateral,
+                origin - link.half_base * lateral,
+                tip - link.half_tip * lateral,
+                tip + link.half_tip * lateral,
+            ]
+            quads[p, i] = [to_image(corner) for corner in corners]
+            base_img[p, i] = to_image(origin)
+            tip_img[p, i] = to_image(tip)
+            depth[p, i] = scale[p] * (origin[2] + tip[2]) / 2
+            facing[p, i] = frame[2, 2]
+    return Projection(
+        quads=quads,
+        front=facing > 0,
+        depth=depth,
+        base=base_img,
+        tip=tip_img,
+        facing=facing,
+        link_names=model.link_names,
+        end_effectors=model.end_effectors,
+    )
+
+
+def render_labels_reference(
+    proj: Projection, image_shape: tuple[int, int] = DEFAULT_IMAGE_SHAPE
+) -> np.ndarray:
+    """Straightforward per-pose renderer of :func:`hand.model.render.render_labels`.
+
+    One ``skimage.draw.polygon`` per pose and link, composited with a depth buffer. Its
+    pixel rule at patch borders is scikit-image's, so a few border pixels may differ from
+    :func:`~hand.model.render.render_labels`.
+
+    Parameters
+    ----------
+    proj
+        The projected poses.
+    image_shape
+        ``(H, W)`` of the label images.
+
+    Returns
+    -------
+    ndarray
+        ``(N, H, W)`` link index per pixel, -1 for background.
+    """
+    _check(proj)
+    height, width = _shape(image_shape)
+    n, n_links = proj.depth.shape
+    out = np.full((n, height, width), -1, dtype=label_dtype(n_links))
+    for p in range(n):
+        depth_buffer = np.full((height, width), -np.inf)
+        for link in range(n_links):
+            quad = proj.quads[p, link]
+            rows, cols = _sk_polygon(quad[:, 1], quad[:, 0], shape=(height, width))
+            depth = proj.depth[p, link]
+            wins = depth_buffer[rows, cols] <= depth  # ties: the later link wins
+            out[p, rows[wins], cols[wins]] = link
+            depth_buffer[rows[wins], cols[wins]] = depth
+    return out
 
 
 def log_likelihood_reference(likelihood: Any, states: np.ndarray, observation: Any) -> np.ndarray:

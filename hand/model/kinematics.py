@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hand.model.spec import ArticulatedSpec
 from hand.tracking._kernels import project_kernel
@@ -138,7 +137,7 @@ class _Link:
     parent: int  # index into the compiled link list, -1 for a root
     offset: np.ndarray  # (3,) base position in the parent frame
     rest: np.ndarray  # (3, 3) in-plane rest rotation
-    rest_angle: float  # degrees
+    rest_angle: float  # degrees (for hand.testing.project_reference)
     length: float
     half_base: float
     half_tip: float
@@ -338,65 +337,6 @@ class ArticulatedModel:
             depth=depth,
             base=base,
             tip=tip,
-            facing=facing,
-            link_names=self.link_names,
-            end_effectors=self.end_effectors,
-        )
-
-    def project_reference(
-        self, joint_angles: np.ndarray, pose: np.ndarray, *, clip: bool = False
-    ) -> Projection:
-        """Straightforward per-pose implementation of :meth:`project` (for tests, benchmarks).
-
-        Loops over poses, links and joints in Python; rotations come from
-        ``scipy.spatial.transform.Rotation`` and the camera from an explicit 2-D rotation, so
-        it shares no arithmetic with the vectorised path.
-        """
-        q = self.clip(joint_angles) if clip else self._angles(joint_angles)
-        n, L = q.shape[0], self.n_links
-        tx, ty, rot, scale = self._pose(pose, n)
-        quads = np.empty((n, L, 4, 2))
-        base_img = np.empty((n, L, 2))
-        tip_img = np.empty((n, L, 2))
-        depth = np.empty((n, L))
-        facing = np.empty((n, L))
-        for p in range(n):
-            c, s = np.cos(rot[p]), np.sin(rot[p])
-            screen = np.array([[c, -s], [s, c]])  # counter-clockwise in a y-up screen
-
-            def to_image(point: np.ndarray, p: int = p, screen: np.ndarray = screen) -> np.ndarray:
-                right_up = screen @ np.array([-point[1], point[0]])  # (x right, y up)
-                return np.array([tx[p], ty[p]]) + scale[p] * np.array([right_up[0], -right_up[1]])
-
-            frames: dict[int, np.ndarray] = {}
-            origins: dict[int, np.ndarray] = {}
-            for i, lk in enumerate(self._links):
-                Rp = np.eye(3) if lk.parent < 0 else frames[lk.parent]
-                op = np.zeros(3) if lk.parent < 0 else origins[lk.parent]
-                origin = op + Rp @ lk.offset
-                R = Rp @ Rotation.from_euler("z", lk.rest_angle, degrees=True).as_matrix()
-                for jt in lk.joints:
-                    R = R @ Rotation.from_rotvec(jt.axis * np.radians(q[p, jt.column])).as_matrix()
-                frames[i], origins[i] = R, origin
-                tip = origin + lk.length * R[:, 0]
-                v = R[:, 1]
-                corners = [
-                    origin + lk.half_base * v,
-                    origin - lk.half_base * v,
-                    tip - lk.half_tip * v,
-                    tip + lk.half_tip * v,
-                ]
-                quads[p, i] = [to_image(cn) for cn in corners]
-                base_img[p, i] = to_image(origin)
-                tip_img[p, i] = to_image(tip)
-                depth[p, i] = scale[p] * (origin[2] + tip[2]) / 2
-                facing[p, i] = R[2, 2]
-        return Projection(
-            quads=quads,
-            front=facing > 0,
-            depth=depth,
-            base=base_img,
-            tip=tip_img,
             facing=facing,
             link_names=self.link_names,
             end_effectors=self.end_effectors,

@@ -24,7 +24,6 @@ Examples
 from __future__ import annotations
 
 import numpy as np
-from skimage.draw import polygon as _sk_polygon
 
 from hand.model.kinematics import Projection
 
@@ -33,7 +32,6 @@ __all__ = [
     "render_labels",
     "render_silhouettes",
     "silhouette_area",
-    "render_labels_reference",
     "label_dtype",
 ]
 
@@ -223,28 +221,3 @@ def silhouette_area(
             starts // (H * W), weights=gain, minlength=part.n_poses
         ).astype(np.int64)
     return area
-
-
-def render_labels_reference(
-    proj: Projection, image_shape: tuple[int, int] = DEFAULT_IMAGE_SHAPE
-) -> np.ndarray:
-    """Straightforward per-pose renderer (for tests and benchmarks): one
-    ``skimage.draw.polygon`` per pose and link, composited with a depth buffer.
-
-    Its pixel rule at patch borders is scikit-image's, so a few border pixels may differ
-    from :func:`render_labels`.
-    """
-    _check(proj)
-    H, W = _shape(image_shape)
-    n, L = proj.depth.shape
-    out = np.full((n, H, W), -1, dtype=label_dtype(L))
-    for p in range(n):
-        zbuf = np.full((H, W), -np.inf)
-        for link in range(L):
-            q = proj.quads[p, link]
-            rr, cc = _sk_polygon(q[:, 1], q[:, 0], shape=(H, W))
-            d = proj.depth[p, link]
-            win = zbuf[rr, cc] <= d  # ties: the later link wins
-            out[p, rr[win], cc[win]] = link
-            zbuf[rr[win], cc[win]] = d
-    return out

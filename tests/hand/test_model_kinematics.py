@@ -6,6 +6,7 @@ import pytest
 from hand.model.cardboard import cardboard_hand
 from hand.model.kinematics import ArticulatedModel
 from hand.model.spec import ArticulatedSpec, load_spec
+from hand.testing import project_reference
 
 FLEX = [0, -1, 0]
 LENGTHS = (30.0, 20.0, 12.0)
@@ -91,13 +92,13 @@ def test_vectorised_projection_equals_per_pose_reference(which):
     q = rng.uniform(model.lower - 20, model.upper + 20, (n, model.n_joints))
     pose = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 240, n),
                             rng.uniform(-np.pi, np.pi, n), rng.uniform(0.5, 2, n)])  # fmt: skip
-    a, b = model.project(q, pose), model.project_reference(q, pose)
+    a, b = model.project(q, pose), project_reference(model, q, pose)
     for field in ("quads", "depth", "base", "tip", "facing"):
         np.testing.assert_allclose(getattr(a, field), getattr(b, field), atol=1e-9, err_msg=field)
     assert np.array_equal(a.front, b.front)
     # two-column poses are rotation 0, scale 1
     c = model.project(q, pose[:, :2])
-    d = model.project_reference(q, np.column_stack([pose[:, :2], np.zeros(n), np.ones(n)]))
+    d = project_reference(model, q, np.column_stack([pose[:, :2], np.zeros(n), np.ones(n)]))
     np.testing.assert_allclose(c.quads, d.quads, atol=1e-9)
 
 

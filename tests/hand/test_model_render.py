@@ -9,11 +9,11 @@ from hand.model.kinematics import ArticulatedModel, Projection
 from hand.model.render import (
     label_dtype,
     render_labels,
-    render_labels_reference,
     render_silhouettes,
     silhouette_area,
 )
 from hand.model.spec import load_spec
+from hand.testing import render_labels_reference
 
 
 def quads_projection(quads, depth):
