@@ -24,7 +24,15 @@ from hand.model.kinematics import ArticulatedModel, Projection
 from hand.model.observation import Observation, ObservationPipeline
 from hand.model.overlay import draw_projection, save_gif, save_png
 from hand.model.render import render_labels, render_silhouettes, silhouette_area
-from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
+from hand.model.spec import (
+    ArticulatedSpec,
+    JointSpec,
+    LinkSpec,
+    SpecError,
+    load_spec,
+    register_spec,
+    save_spec,
+)
 from hand.model.synthetic import (
     SyntheticFrame,
     SyntheticRenderer,
@@ -58,6 +66,7 @@ from hand.tracking.state_space import StateSpace
 __all__ = [
     "FINGERS", "JOINT_LIMITS", "JOINT_NAMES", "N_JOINTS", "clip_to_limits",
     "ArticulatedSpec", "LinkSpec", "JointSpec", "SpecError", "load_spec", "save_spec",
+    "register_spec",
     "ArticulatedModel", "Projection",
     "cardboard_hand", "named_pose", "HAND_POSES", "apply_dip_coupling", "dip_coupling_residual",
     "render_labels", "render_silhouettes", "silhouette_area",

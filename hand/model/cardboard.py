@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
-from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec
+from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, register_spec
 
 __all__ = [
     "PHALANX_LENGTHS",
@@ -167,6 +167,9 @@ def cardboard_hand(
             "after Buchholz et al. (1992); palm towards the camera, fingers up."
         ),
     )
+
+
+register_spec("hand", cardboard_hand)  # load_spec("hand"): the default hand
 
 
 def _pose(values: dict[str, float]) -> np.ndarray:

@@ -28,15 +28,27 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import networkx as nx
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
-__all__ = ["JointSpec", "LinkSpec", "ArticulatedSpec", "SpecError", "load_spec", "save_spec"]
+__all__ = [
+    "JointSpec",
+    "LinkSpec",
+    "ArticulatedSpec",
+    "SpecError",
+    "load_spec",
+    "save_spec",
+    "register_spec",
+]
 
 SPEC_DIR = Path(__file__).resolve().parent.parent / "specs"
+
+# name -> builder of the specs made in code (register_spec); hand.model.cardboard adds "hand"
+_BUILDERS: dict[str, Callable[[], ArticulatedSpec]] = {}
 
 
 class SpecError(ValueError):
@@ -315,14 +327,43 @@ class ArticulatedSpec(BaseModel):
             raise SpecError(f"{source}: invalid articulated spec: {msgs}") from None
 
 
+def register_spec(name: str, builder: Callable[[], ArticulatedSpec]) -> None:
+    """Make ``load_spec(name)`` return ``builder()``: a spec built in code, known by name.
+
+    :mod:`hand.model.cardboard` registers ``"hand"`` (:func:`hand.cardboard_hand`) when
+    :mod:`hand.model` is imported; this module itself knows no object.
+
+    Parameters
+    ----------
+    name : str
+        The name :func:`load_spec` accepts; it takes precedence over a shipped YAML file of
+        the same name, and a later registration of the name replaces an earlier one.
+    builder : callable
+        Called with no arguments, returns an :class:`ArticulatedSpec`.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not a non-empty string.
+    TypeError
+        ``builder`` is not callable.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"spec name must be a non-empty string, got {name!r}")
+    if not callable(builder):
+        raise TypeError(f"builder must be callable, got {type(builder).__name__}")
+    _BUILDERS[name] = builder
+
+
 def load_spec(name_or_path: str | Path) -> ArticulatedSpec:
-    """Load a spec by the name of a shipped spec file or from a YAML path.
+    """Load a spec by name (registered or shipped) or from a YAML path.
 
     Parameters
     ----------
     name_or_path : str or Path
-        ``"hand"`` (the default :func:`hand.cardboard_hand`), a shipped spec name such as
-        ``"figure2d"`` (file ``hand/specs/figure2d.yaml``), or a path to a YAML file.
+        A registered name (:func:`register_spec`; ``"hand"`` is the default
+        :func:`hand.cardboard_hand`), a shipped spec name such as ``"figure2d"`` (file
+        ``hand/specs/figure2d.yaml``), or a path to a YAML file.
 
     Raises
     ------
@@ -331,10 +372,9 @@ def load_spec(name_or_path: str | Path) -> ArticulatedSpec:
     SpecError
         The file is not a valid spec.
     """
-    if str(name_or_path) == "hand":
-        from hand.model.cardboard import cardboard_hand
-
-        return cardboard_hand()
+    builder = _BUILDERS.get(str(name_or_path))
+    if builder is not None:
+        return builder()
     path = Path(name_or_path)
     shipped = SPEC_DIR / f"{name_or_path}.yaml"
     if not path.is_file() and shipped.is_file():
@@ -343,7 +383,7 @@ def load_spec(name_or_path: str | Path) -> ArticulatedSpec:
         known = sorted(p.stem for p in SPEC_DIR.glob("*.yaml"))
         raise FileNotFoundError(
             f"spec {str(name_or_path)!r}: no such file and no shipped spec of that name "
-            f"(shipped: {', '.join(['hand', *known])})"
+            f"(shipped: {', '.join([*sorted(_BUILDERS), *known])})"
         )
     return ArticulatedSpec.from_yaml(path.read_text(), source=str(path))
 

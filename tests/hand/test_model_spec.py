@@ -1,10 +1,22 @@
 """Articulated specs: validation messages, graph view, YAML round trip, shipped specs."""
 
+import ast
+from pathlib import Path
+
 import networkx as nx
 import pytest
 
+import hand.model.spec as spec_module
 from hand.model.cardboard import cardboard_hand
-from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, SpecError, load_spec, save_spec
+from hand.model.spec import (
+    ArticulatedSpec,
+    JointSpec,
+    LinkSpec,
+    SpecError,
+    load_spec,
+    register_spec,
+    save_spec,
+)
 
 
 def chain(**overrides):
@@ -96,6 +108,28 @@ def test_shipped_figure_and_hand_by_name():
     assert set(fig.end_effectors) == {"head", "left_forearm", "right_forearm", "left_shin",
                                       "right_shin"}  # fmt: skip
     assert load_spec("hand") == cardboard_hand()
+
+
+def test_a_registered_builder_is_loaded_by_name(monkeypatch):
+    monkeypatch.setattr(spec_module, "_BUILDERS", dict(spec_module._BUILDERS))
+    stick = ArticulatedSpec.model_validate(chain())
+    register_spec("stick", lambda: stick)
+    assert load_spec("stick") is stick
+    with pytest.raises(FileNotFoundError, match="stick, figure2d"):
+        load_spec("no_such_spec")
+    with pytest.raises(TypeError, match="callable"):
+        register_spec("x", stick)
+    with pytest.raises(ValueError, match="non-empty"):
+        register_spec("", lambda: stick)
+
+
+def test_spec_module_imports_no_object():
+    """hand.model.spec knows no object: the hand registers itself (no import cycle)."""
+    tree = ast.parse(Path(spec_module.__file__).read_text())
+    imported = [node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)]
+    imported += [a.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+                 for a in node.names]  # fmt: skip
+    assert not [name for name in imported if name and name.startswith("hand")]
 
 
 def test_constructed_models_and_helpers():
