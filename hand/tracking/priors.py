@@ -80,24 +80,29 @@ class GaussianAXPrior(_StatePrior):
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        k, p = state_space.articulation_dim, state_space.pose_dim
-        self.cov = check_covariance(cov, "cov (Sigma_2)", k)
-        self.A = np.eye(k) if A is None else np.asarray(A, dtype=float)
-        if self.A.shape != (k, k) or not np.all(np.isfinite(self.A)):
-            raise ValueError(f"A must be a finite ({k}, {k}) matrix, got shape {self.A.shape}")
-        if p and pose_cov is None:
-            raise ValueError(f"pose_cov is required: the state space has a {p}-D pose")
-        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, "pose_cov", p)
-        self.offset = np.zeros(k) if offset is None else np.asarray(offset, dtype=float)
-        if self.offset.shape != (k,):
-            raise ValueError(f"offset must have shape ({k},), got {self.offset.shape}")
-        d = p + k
-        self.transition_matrix = np.eye(d)
-        self.transition_matrix[p:, p:] = self.A
-        self.transition_offset = np.concatenate([np.zeros(p), self.offset])
-        self.noise_cov = np.zeros((d, d))
-        self.noise_cov[:p, :p] = self.pose_cov
-        self.noise_cov[p:, p:] = self.cov
+        art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
+        self.cov = check_covariance(cov, "cov (Sigma_2)", art_dim)
+        #: ``(k, k)`` drift of the articulation (the paper's ``A``; keyword ``A``).
+        self.drift = np.eye(art_dim) if A is None else np.asarray(A, dtype=float)
+        if self.drift.shape != (art_dim, art_dim) or not np.all(np.isfinite(self.drift)):
+            raise ValueError(
+                f"A must be a finite ({art_dim}, {art_dim}) matrix, got shape {self.drift.shape}"
+            )
+        if pose_dim and pose_cov is None:
+            raise ValueError(f"pose_cov is required: the state space has a {pose_dim}-D pose")
+        self.pose_cov = check_covariance(
+            np.zeros((0, 0)) if pose_dim == 0 else pose_cov, "pose_cov", pose_dim
+        )
+        self.offset = np.zeros(art_dim) if offset is None else np.asarray(offset, dtype=float)
+        if self.offset.shape != (art_dim,):
+            raise ValueError(f"offset must have shape ({art_dim},), got {self.offset.shape}")
+        dim = pose_dim + art_dim
+        self.transition_matrix = np.eye(dim)
+        self.transition_matrix[pose_dim:, pose_dim:] = self.drift
+        self.transition_offset = np.concatenate([np.zeros(pose_dim), self.offset])
+        self.noise_cov = np.zeros((dim, dim))
+        self.noise_cov[:pose_dim, :pose_dim] = self.pose_cov
+        self.noise_cov[pose_dim:, pose_dim:] = self.cov
         self._noise = GaussianKernel(self.noise_cov)
 
     @classmethod
@@ -113,11 +118,11 @@ class GaussianAXPrior(_StatePrior):
         ``pose_sigma`` is in the pose's own units: pixels for tx/ty, radians for the rotation,
         log units for the scale.
         """
-        k, p = state_space.articulation_dim, state_space.pose_dim
-        cov = covariance_from_sigmas(articulation_sigma, "articulation_sigma", k)
-        if p and pose_sigma is None:
-            raise ValueError(f"pose_sigma is required: the state space has a {p}-D pose")
-        pose_cov = covariance_from_sigmas(pose_sigma, "pose_sigma", p) if p else None
+        art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
+        cov = covariance_from_sigmas(articulation_sigma, "articulation_sigma", art_dim)
+        if pose_dim and pose_sigma is None:
+            raise ValueError(f"pose_sigma is required: the state space has a {pose_dim}-D pose")
+        pose_cov = covariance_from_sigmas(pose_sigma, "pose_sigma", pose_dim) if pose_dim else None
         return cls(state_space, cov, A=A, pose_cov=pose_cov)
 
     def factorises_over(self, groups: list[list[int]]) -> bool:
@@ -130,8 +135,8 @@ class GaussianAXPrior(_StatePrior):
 
     def mean(self, states: np.ndarray) -> np.ndarray:
         """Conditional mean ``F x + c`` of the next state, ``(N, D)``."""
-        x = self._check(states, "states")
-        return x @ self.transition_matrix.T + self.transition_offset
+        states = self._check(states, "states")
+        return states @ self.transition_matrix.T + self.transition_offset
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
@@ -210,14 +215,14 @@ class ScaleMixturePrior(_StatePrior):
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        d = state_space.dim
-        s = np.asarray(sigmas, dtype=float).reshape(-1)
-        if s.shape != (d,) or not np.all(np.isfinite(s)) or not np.all(s > 0):
-            raise ValueError(f"sigmas must be {d} positive finite numbers, got {s.tolist()}")
+        dim = state_space.dim
+        sigmas = np.asarray(sigmas, dtype=float).reshape(-1)
+        if sigmas.shape != (dim,) or not np.all(np.isfinite(sigmas)) or not np.all(sigmas > 0):
+            raise ValueError(f"sigmas must be {dim} positive finite numbers, got {sigmas.tolist()}")
         tail_prob, tail_scale = self._check_tails(tail_prob, tail_scale)
         if not 0.0 <= float(reset_prob) < 1.0:
             raise ValueError(f"reset_prob must be in [0, 1), got {reset_prob}")
-        self.sigmas = s
+        self.sigmas = sigmas
         self.tail_prob = float(tail_prob)
         self.tail_scale = float(tail_scale)
         self.reset_prob = float(reset_prob)
@@ -225,75 +230,82 @@ class ScaleMixturePrior(_StatePrior):
         self._groups = []
         if groups:
             valid = validate_partitions(groups, "reset_groups")
-            check_partitions_in_range(valid, d, "reset_groups")
-            self._groups = [np.asarray(g, dtype=np.int64) for g in valid]
+            check_partitions_in_range(valid, dim, "reset_groups")
+            self._groups = [np.asarray(group, dtype=np.int64) for group in valid]
         self._resets: list[tuple[np.ndarray, np.ndarray, GaussianKernel]] = []
         if self._groups:
-            mean = np.atleast_2d(np.asarray(reset_mean, dtype=float))
-            if reset_mean is None or mean.ndim != 2 or mean.shape[1] != d or mean.shape[0] == 0:
+            means = np.atleast_2d(np.asarray(reset_mean, dtype=float))
+            if (reset_mean is None or means.ndim != 2 or means.shape[1] != dim
+                    or means.shape[0] == 0):  # fmt: skip
                 raise ValueError(
-                    f"reset_mean must be a ({d},) vector or an (M, {d}) array of mixture "
+                    f"reset_mean must be a ({dim},) vector or an (M, {dim}) array of mixture "
                     "means with reset_groups"
                 )
-            if not np.all(np.isfinite(mean)):
+            if not np.all(np.isfinite(means)):
                 raise ValueError("reset_mean must be finite")
             if reset_cov is None:
-                raise ValueError(f"reset_cov must be a ({d}, {d}) covariance with reset_groups")
+                raise ValueError(f"reset_cov must be a ({dim}, {dim}) covariance with reset_groups")
             cov = np.asarray(reset_cov, dtype=float)
-            if cov.shape != (d, d):
-                raise ValueError(f"reset_cov must be ({d}, {d}), got shape {cov.shape}")
-            for j, g in enumerate(self._groups):
-                block = check_covariance(cov[np.ix_(g, g)], f"reset_cov block {j}", len(g))
-                self._resets.append((g, mean[:, g], GaussianKernel(block)))
-        grouped = np.zeros(d, dtype=bool)
-        for g in self._groups:
-            grouped[g] = True
-        self._free = np.flatnonzero(~grouped)
-        rho, kap = self.tail_prob, self.tail_scale
+            if cov.shape != (dim, dim):
+                raise ValueError(f"reset_cov must be ({dim}, {dim}), got shape {cov.shape}")
+            for number, group in enumerate(self._groups):
+                block = check_covariance(
+                    cov[np.ix_(group, group)], f"reset_cov block {number}", len(group)
+                )
+                self._resets.append((group, means[:, group], GaussianKernel(block)))
+        grouped = np.zeros(dim, dtype=bool)
+        for group in self._groups:
+            grouped[group] = True
+        self._ungrouped = np.flatnonzero(~grouped)
         half_log_2pi = 0.5 * np.log(2.0 * np.pi)
-        self._log_core = np.log1p(-rho) - half_log_2pi
-        self._log_tail = (np.log(rho) if rho > 0 else -np.inf) - half_log_2pi - np.log(kap)
-        self._log_sig = np.log(s)
+        self._log_core = np.log1p(-self.tail_prob) - half_log_2pi
+        log_tail_prob = np.log(self.tail_prob) if self.tail_prob > 0 else -np.inf
+        self._log_tail = log_tail_prob - half_log_2pi - np.log(self.tail_scale)
+        self._log_sigmas = np.log(sigmas)
 
     def factorises_over(self, groups: list[list[int]]) -> bool:
         """Whether the density factorises across ``groups``: every reset group lies inside
         one of them (the per-dimension walk factorises over any grouping)."""
         sets = [set(int(c) for c in g) for g in groups]
-        return all(any(set(g.tolist()) <= s for s in sets) for g in self._groups)
+        return all(any(set(group.tolist()) <= s for s in sets) for group in self._groups)
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
-        x = self._check(states, "states")
-        scale = np.where(rng.random(x.shape) < self.tail_prob, self.tail_scale, 1.0)
-        out = x + rng.standard_normal(x.shape) * scale * self.sigmas
-        for g, mean, gauss in self._resets:
-            reset = rng.random(x.shape[0]) < self.reset_prob
-            pick = rng.integers(mean.shape[0], size=x.shape[0]) if mean.shape[0] > 1 else 0
-            fresh = gauss.sample(np.broadcast_to(mean[pick], (x.shape[0], g.size)), rng)
-            out[:, g] = np.where(reset[:, None], fresh, out[:, g])
+        states = self._check(states, "states")
+        n = states.shape[0]
+        scale = np.where(rng.random(states.shape) < self.tail_prob, self.tail_scale, 1.0)
+        out = states + rng.standard_normal(states.shape) * scale * self.sigmas
+        for group, means, kernel in self._resets:
+            reset = rng.random(n) < self.reset_prob
+            pick = rng.integers(means.shape[0], size=n) if means.shape[0] > 1 else 0
+            fresh = kernel.sample(np.broadcast_to(means[pick], (n, group.size)), rng)
+            out[:, group] = np.where(reset[:, None], fresh, out[:, group])
         return out
 
-    def _walk(self, u: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Per-row log density of standardised steps ``u[..., cols]`` (summed over cols)."""
-        u = u[..., cols]
-        q = -0.5 * u * u
-        core = self._log_core + q
+    def _walk(self, steps: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Per-row log density of standardised steps ``steps[..., cols]`` (summed over cols)."""
+        steps = steps[..., cols]
+        half_sq = -0.5 * steps * steps
+        core = self._log_core + half_sq
         if self.tail_prob > 0.0:
-            core = np.logaddexp(core, self._log_tail + q / (self.tail_scale * self.tail_scale))
-        return (core - self._log_sig[cols]).sum(axis=-1)
+            wide = self._log_tail + half_sq / (self.tail_scale * self.tail_scale)
+            core = np.logaddexp(core, wide)
+        return (core - self._log_sigmas[cols]).sum(axis=-1)
 
     def _log(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
         """``log p(new | old)`` broadcast over leading axes (last axis = state)."""
-        u = (new - old) / self.sigmas
-        out = self._walk(u, self._free)
+        steps = (new - old) / self.sigmas
+        out = self._walk(steps, self._ungrouped)
         log_keep = np.log1p(-self.reset_prob)
         log_reset = np.log(self.reset_prob) if self.reset_prob > 0 else -np.inf
-        for g, mean, gauss in self._resets:
-            flat = new[..., g].reshape(-1, g.size)
-            comps = np.stack([gauss.log_density_paired(flat, m[None]) for m in mean], axis=1)
-            fresh = (log_sum_exp(comps, axis=1) - np.log(mean.shape[0])).reshape(new.shape[:-1])
-            fresh = np.broadcast_to(fresh, out.shape)
-            out = out + np.logaddexp(log_keep + self._walk(u, g), log_reset + fresh)
+        for group, means, kernel in self._resets:
+            flat = new[..., group].reshape(-1, group.size)
+            components = np.stack(
+                [kernel.log_density_paired(flat, centre[None]) for centre in means], axis=1
+            )
+            fresh = log_sum_exp(components, axis=1) - np.log(means.shape[0])
+            fresh = np.broadcast_to(fresh.reshape(new.shape[:-1]), out.shape)
+            out = out + np.logaddexp(log_keep + self._walk(steps, group), log_reset + fresh)
         return out
 
     def log_density_paired(self, new: np.ndarray, old: np.ndarray) -> np.ndarray:
@@ -358,9 +370,9 @@ class GaussianScaleMixturePrior(_StatePrior):
 
     def sample(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)``."""
-        x = self._check(states, "states")
-        scale = np.where(rng.random(x.shape[0]) < self.tail_prob, self.tail_scale, 1.0)
-        return x + (rng.standard_normal(x.shape) @ self._core.chol.T) * scale[:, None]
+        states = self._check(states, "states")
+        scale = np.where(rng.random(states.shape[0]) < self.tail_prob, self.tail_scale, 1.0)
+        return states + (rng.standard_normal(states.shape) @ self._core.chol.T) * scale[:, None]
 
     def factorises_over(self, groups: list[list[int]]) -> bool:
         """Never across two or more groups: one burst scale is shared by the whole state."""

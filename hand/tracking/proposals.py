@@ -113,27 +113,35 @@ class ManifoldProposal:
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        k, p = state_space.articulation_dim, state_space.pose_dim
-        b = np.asarray(bases, dtype=float)
-        if b.ndim != 2 or b.shape[1] != k or b.shape[0] < 2 or not np.all(np.isfinite(b)):
-            raise ValueError(f"bases must be a finite (M >= 2, {k}) array, got shape {b.shape}")
-        self.bases = b
-        self.edges = self._check_edges(edges, b)
+        art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
+        bases = np.asarray(bases, dtype=float)
+        if (bases.ndim != 2 or bases.shape[1] != art_dim or bases.shape[0] < 2
+                or not np.all(np.isfinite(bases))):  # fmt: skip
+            raise ValueError(
+                f"bases must be a finite (M >= 2, {art_dim}) array, got shape {bases.shape}"
+            )
+        self.bases = bases
+        self.edges = self._check_edges(edges, bases)
         if not (np.isfinite(sigma) and sigma > 0):
             raise ValueError(f"sigma must be positive, got {sigma}")
         self.sigma = float(sigma)
-        self.cov = check_covariance(cov, "cov (Sigma_1)", k)
-        self.A = np.eye(k) if A is None else np.asarray(A, dtype=float)
-        if self.A.shape != (k, k) or not np.all(np.isfinite(self.A)):
-            raise ValueError(f"A must be a finite ({k}, {k}) matrix, got shape {self.A.shape}")
-        if p and pose_cov is None:
-            raise ValueError(f"pose_cov is required: the state space has a {p}-D pose")
-        self.pose_cov = check_covariance(np.zeros((0, 0)) if p == 0 else pose_cov, "pose_cov", p)
+        self.cov = check_covariance(cov, "cov (Sigma_1)", art_dim)
+        #: ``(k, k)`` drift of the articulation (the paper's ``A``; keyword ``A``).
+        self.drift = np.eye(art_dim) if A is None else np.asarray(A, dtype=float)
+        if self.drift.shape != (art_dim, art_dim) or not np.all(np.isfinite(self.drift)):
+            raise ValueError(
+                f"A must be a finite ({art_dim}, {art_dim}) matrix, got shape {self.drift.shape}"
+            )
+        if pose_dim and pose_cov is None:
+            raise ValueError(f"pose_cov is required: the state space has a {pose_dim}-D pose")
+        self.pose_cov = check_covariance(
+            np.zeros((0, 0)) if pose_dim == 0 else pose_cov, "pose_cov", pose_dim
+        )
         if not 0.0 <= defensive_fraction < 1.0:
             raise ValueError(f"defensive_fraction must be in [0, 1), got {defensive_fraction}")
         self.defensive_fraction = float(defensive_fraction)
         self.defensive_cov = check_covariance(
-            self.cov if defensive_cov is None else defensive_cov, "defensive_cov", k
+            self.cov if defensive_cov is None else defensive_cov, "defensive_cov", art_dim
         )
         if not 0.0 <= basis_tolerance < 0.5:
             raise ValueError(f"basis_tolerance must be in [0, 0.5), got {basis_tolerance}")
@@ -149,52 +157,59 @@ class ManifoldProposal:
     @staticmethod
     def _check_edges(edges: Iterable[tuple[int, int]], bases: np.ndarray) -> np.ndarray:
         try:
-            e = np.asarray([tuple(map(int, ij)) for ij in edges], dtype=np.int64)
+            pairs = np.asarray([tuple(map(int, ij)) for ij in edges], dtype=np.int64)
         except (TypeError, ValueError):
             raise ValueError("edges must be pairs of basis indices (i, j)") from None
-        m = bases.shape[0]
-        if e.ndim != 2 or e.shape[0] == 0 or e.shape[1] != 2:
-            raise ValueError(f"edges must be a non-empty list of (i, j) pairs, got shape {e.shape}")
-        if e.min() < 0 or e.max() >= m:
-            raise ValueError(f"edge indices must be in [0, {m}), got {e.min()}..{e.max()}")
-        if np.any(e[:, 0] == e[:, 1]):
+        n_bases = bases.shape[0]
+        if pairs.ndim != 2 or pairs.shape[0] == 0 or pairs.shape[1] != 2:
+            raise ValueError(
+                f"edges must be a non-empty list of (i, j) pairs, got shape {pairs.shape}"
+            )
+        if pairs.min() < 0 or pairs.max() >= n_bases:
+            raise ValueError(
+                f"edge indices must be in [0, {n_bases}), got {pairs.min()}..{pairs.max()}"
+            )
+        if np.any(pairs[:, 0] == pairs[:, 1]):
             raise ValueError("edges must not be self-loops (i == j)")
-        key = np.sort(e, axis=1)
+        key = np.sort(pairs, axis=1)
         if len(np.unique(key, axis=0)) != len(key):
             raise ValueError("edges must not repeat (the graph is undirected)")
-        if np.any(np.all(bases[e[:, 0]] == bases[e[:, 1]], axis=1)):
+        if np.any(np.all(bases[pairs[:, 0]] == bases[pairs[:, 1]], axis=1)):
             raise ValueError("an edge joins two identical bases (zero-length manifold)")
-        return e
+        return pairs
 
     def _precompute(self) -> None:
-        e, b = self.edges, self.bases
+        edges, bases = self.edges, self.bases
         self._pose = GaussianKernel(self.pose_cov)
         self._defensive = GaussianKernel(self.defensive_cov)
-        self._g1 = GaussianKernel(self.cov)
-        # Whitened drifted bases and directions: m_b = L^-1 A b, w_e = L^-1 A (b_i - b_j).
-        self._wb = self._g1.whiten(b @ self.A.T)  # (M, k)
-        self._ww = self._wb[e[:, 0]] - self._wb[e[:, 1]]  # (E, k)
-        ww2 = (self._ww * self._ww).sum(1)
-        s2 = self.sigma**2
-        self._c = s2 / (1.0 + s2 * ww2)  # Sherman-Morrison factor per edge
-        # log|Sigma_1 + sigma^2 A d d^T A^T| = log|Sigma_1| + log(1 + sigma^2 |w|^2).
-        self._log_norm_e = self._g1.log_norm - 0.5 * np.log1p(s2 * ww2)  # (E,)
+        self._manifold_noise = GaussianKernel(self.cov)  # Sigma_1
+        # Whitened drifted bases and edge directions: L^-1 A b and L^-1 A (b_i - b_j).
+        self._white_bases = self._manifold_noise.whiten(bases @ self.drift.T)  # (M, k)
+        self._white_dirs = self._white_bases[edges[:, 0]] - self._white_bases[edges[:, 1]]
+        dir_sq_norms = (self._white_dirs * self._white_dirs).sum(1)  # (E,)
+        sigma_sq = self.sigma**2
+        # Sherman-Morrison factor per edge, for the rank-one covariance term
+        self._rank_one_factor = sigma_sq / (1.0 + sigma_sq * dir_sq_norms)
+        # log|Sigma_1 + sigma^2 A d d^T A^T| = log|Sigma_1| + log(1 + sigma^2 |w|^2), per edge
+        log_norm = self._manifold_noise.log_norm
+        self._edge_log_norm = log_norm - 0.5 * np.log1p(sigma_sq * dir_sq_norms)
         # Incidence table: for each basis, the edges at it (padded with -1).
-        m = b.shape[0]
-        self._edge_index = np.full((m, m), -1, dtype=np.int64)  # row in edges of (i, j)
-        self._edge_index[e[:, 0], e[:, 1]] = np.arange(e.shape[0])
-        inc: list[list[int]] = [[] for _ in range(m)]
-        for idx, (i, j) in enumerate(e):
-            inc[i].append(idx)
-            inc[j].append(idx)
-        self.degree = np.array([len(x) for x in inc], dtype=np.int64)
+        n_bases = bases.shape[0]
+        self._edge_index = np.full((n_bases, n_bases), -1, dtype=np.int64)  # row of (i, j)
+        self._edge_index[edges[:, 0], edges[:, 1]] = np.arange(edges.shape[0])
+        incident: list[list[int]] = [[] for _ in range(n_bases)]
+        for edge, (i, j) in enumerate(edges):
+            incident[i].append(edge)
+            incident[j].append(edge)
+        self.degree = np.array([len(at) for at in incident], dtype=np.int64)
         width = int(self.degree.max())
-        self._inc = np.full((m, width), -1, dtype=np.int64)
-        for i, lst in enumerate(inc):
-            self._inc[i, : len(lst)] = lst
+        self._edges_at = np.full((n_bases, width), -1, dtype=np.int64)
+        for i, at in enumerate(incident):
+            self._edges_at[i, : len(at)] = at
         self._parent_memo: tuple | None = None
-        self._log_eps = np.log(self.defensive_fraction) if self.defensive_fraction else -np.inf
-        self._log_1m_eps = np.log1p(-self.defensive_fraction)
+        fraction = self.defensive_fraction
+        self._log_defensive = np.log(fraction) if fraction else -np.inf
+        self._log_manifold = np.log1p(-fraction)
 
     @classmethod
     def from_model(
@@ -226,9 +241,10 @@ class ManifoldProposal:
 
         Returns
         -------
-        edge, s, at_basis
-            ``(N,)`` each: nearest edge and its ``s``; ``at_basis`` is the basis index the
-            parent sits at (it then switches among that basis's edges) or -1 (interior).
+        edge, position, at_basis
+            ``(N,)`` each: nearest edge and the position ``s`` on it; ``at_basis`` is the
+            basis index the parent sits at (it then switches among that basis's edges) or -1
+            (interior).
         """
         # one-entry memo: a filter step locates the same parents in propose and again in
         # log_density_paired; keyed by the exact bytes (signed zeros, NaNs), shape and dtype
@@ -240,16 +256,16 @@ class ManifoldProposal:
         memo = self._locate_memo
         if memo is not None and memo[0] == key:
             return tuple(v.copy() for v in memo[1])
-        i, j, s, _ = nearest_manifold(articulation, self.bases, self.edges)
-        e = self._edge_index[i, j]
+        first, second, position, _ = nearest_manifold(articulation, self.bases, self.edges)
+        edge = self._edge_index[first, second]
         tol = self.basis_tolerance
-        at = np.full(e.shape, -1, dtype=np.int64)
-        near_i = s >= 1.0 - tol
-        near_j = s <= tol
-        at[near_i] = self.edges[e[near_i], 0]
-        at[near_j] = self.edges[e[near_j], 1]
-        self._locate_memo = (key, (e.copy(), s.copy(), at.copy()))
-        return e, s, at
+        at_basis = np.full(edge.shape, -1, dtype=np.int64)
+        near_first = position >= 1.0 - tol
+        near_second = position <= tol
+        at_basis[near_first] = self.edges[edge[near_first], 0]
+        at_basis[near_second] = self.edges[edge[near_second], 1]
+        self._locate_memo = (key, (edge.copy(), position.copy(), at_basis.copy()))
+        return edge, position, at_basis
 
     # ------------------------------------------------------------------ sampling
     def propose(
@@ -261,83 +277,95 @@ class ManifoldProposal:
     ) -> np.ndarray:
         """Draw one child per parent: ``(N, D) -> (N, D)`` (``observation``/``prior`` unused)."""
         x = _check_states(parents, self.state_space.dim, "parents")
-        n, p = x.shape[0], self.state_space.pose_dim
-        pose, art = x[:, :p], x[:, p:]
+        n, pose_dim = x.shape[0], self.state_space.pose_dim
+        pose, art = x[:, :pose_dim], x[:, pose_dim:]
         # Fixed consumption of random numbers, whatever branch each particle takes.
-        u_def = rng.random(n)
-        u_edge = rng.random(n)
-        ds = rng.standard_normal(n) * self.sigma
-        z_man = rng.standard_normal(art.shape)
-        z_def = rng.standard_normal(art.shape)
-        z_pose = rng.standard_normal(pose.shape)
+        defensive_draw = rng.random(n)
+        edge_draw = rng.random(n)
+        position_steps = rng.standard_normal(n) * self.sigma
+        manifold_noise = rng.standard_normal(art.shape)
+        defensive_noise = rng.standard_normal(art.shape)
+        pose_noise = rng.standard_normal(pose.shape)
 
-        e, s, at = self.locate(art)
-        bi = self.bases[self.edges[e, 0]].copy()
-        bj = self.bases[self.edges[e, 1]].copy()
-        sw = at >= 0
-        if np.any(sw):
-            deg = self.degree[at[sw]]
-            pick = self._inc[at[sw], np.minimum((u_edge[sw] * deg).astype(np.int64), deg - 1)]
-            here = self.bases[at[sw]]
-            ends = self.edges[pick]
-            other = np.where((ends[:, 0] == at[sw])[:, None], self.bases[ends[:, 1]],
+        edge, position, at_basis = self.locate(art)
+        first = self.bases[self.edges[edge, 0]].copy()  # the end at position 1
+        second = self.bases[self.edges[edge, 1]].copy()  # the end at position 0
+        switching = at_basis >= 0
+        if np.any(switching):
+            here_index = at_basis[switching]
+            degree = self.degree[here_index]
+            choice = np.minimum((edge_draw[switching] * degree).astype(np.int64), degree - 1)
+            picked = self._edges_at[here_index, choice]
+            here = self.bases[here_index]
+            ends = self.edges[picked]
+            other = np.where((ends[:, 0] == here_index)[:, None], self.bases[ends[:, 1]],
                              self.bases[ends[:, 0]])  # fmt: skip
-            bi[sw], bj[sw] = here, other
-            s = s.copy()
-            s[sw] = 1.0
-        s_new = s + ds
-        x_tilde = bj + s_new[:, None] * (bi - bj)
-        art_man = x_tilde @ self.A.T + z_man @ self._g1.chol.T
-        art_def = art + z_def @ self._defensive.chol.T
-        art_new = np.where((u_def < self.defensive_fraction)[:, None], art_def, art_man)
-        pose_new = pose + z_pose @ self._pose.chol.T
+            first[switching], second[switching] = here, other
+            position = position.copy()
+            position[switching] = 1.0
+        new_position = position + position_steps
+        on_line = second + new_position[:, None] * (first - second)
+        art_manifold = on_line @ self.drift.T + manifold_noise @ self._manifold_noise.chol.T
+        art_defensive = art + defensive_noise @ self._defensive.chol.T
+        defensive = (defensive_draw < self.defensive_fraction)[:, None]
+        art_new = np.where(defensive, art_defensive, art_manifold)
+        pose_new = pose + pose_noise @ self._pose.chol.T
         return np.concatenate([pose_new, art_new], axis=1)
 
     # ------------------------------------------------------------------ densities
-    def _edge_terms(self, y: np.ndarray, mw: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    def _edge_terms(
+        self, white_new: np.ndarray, white_means: np.ndarray, edge: np.ndarray
+    ) -> np.ndarray:
         """``log N(X'; mu, Sigma_1 + sigma^2 A d d^T A^T)`` given whitened pieces.
 
-        ``y`` (M, k) whitened children, ``mw`` (C, k) whitened candidate means, ``edge`` (C,)
-        candidate edges -> (M, C).
+        ``white_new`` (M, k) whitened children, ``white_means`` (C, k) whitened candidate
+        means, ``edge`` (C,) candidate edges -> (M, C).
         """
-        w = self._ww[edge]  # (C, k)
-        quad = sq_dist(y, mw)
-        proj = y @ w.T - (mw * w).sum(1)  # (y - m).w
-        quad -= self._c[edge] * proj * proj
-        return self._log_norm_e[edge] - 0.5 * quad
+        directions = self._white_dirs[edge]  # (C, k)
+        quad = sq_dist(white_new, white_means)
+        along = white_new @ directions.T - (white_means * directions).sum(1)  # (y - m).w
+        quad -= self._rank_one_factor[edge] * along * along
+        return self._edge_log_norm[edge] - 0.5 * quad
+
+    def _interior_means(self, edge: np.ndarray, position: np.ndarray) -> np.ndarray:
+        """Whitened means ``L^-1 A (s b_i + (1 - s) b_j)`` of interior parents, ``(C, k)``."""
+        return self._white_bases[self.edges[edge, 1]] + position[:, None] * self._white_dirs[edge]
 
     def _manifold_pairwise(
-        self, y: np.ndarray, e: np.ndarray, s: np.ndarray, at: np.ndarray
+        self, white_new: np.ndarray, edge: np.ndarray, position: np.ndarray, at_basis: np.ndarray
     ) -> np.ndarray:
         """Pairwise manifold-component log density ``(M, N)``."""
-        out = np.empty((y.shape[0], e.shape[0]))
-        inner = at < 0
+        out = np.empty((white_new.shape[0], edge.shape[0]))
+        inner = at_basis < 0
         if np.any(inner):
-            ei = e[inner]
-            mw = self._wb[self.edges[ei, 1]] + s[inner, None] * self._ww[ei]
-            out[:, inner] = self._edge_terms(y, mw, ei)
+            white_means = self._interior_means(edge[inner], position[inner])
+            out[:, inner] = self._edge_terms(white_new, white_means, edge[inner])
         if np.any(~inner):
-            used, inverse = np.unique(at[~inner], return_inverse=True)
-            out[:, ~inner] = self._basis_mixture(y, used)[:, inverse]
+            used, inverse = np.unique(at_basis[~inner], return_inverse=True)
+            out[:, ~inner] = self._basis_mixture(white_new, used)[:, inverse]
         return out
 
-    def _basis_mixture(self, y: np.ndarray, used: np.ndarray) -> np.ndarray:
+    def _basis_mixture(self, white_new: np.ndarray, used: np.ndarray) -> np.ndarray:
         """``(M, len(used))``: equal-weight mixture over the edges at each used basis."""
-        inc = self._inc[used]  # (B, width)
-        valid = inc >= 0
-        flat_b = np.repeat(used, inc.shape[1])[valid.ravel()]
-        flat_e = inc[valid]
-        vals = self._edge_terms(y, self._wb[flat_b], flat_e)  # (M, C)
-        full = np.full((y.shape[0],) + inc.shape, -np.inf)
+        edges_at = self._edges_at[used]  # (B, width)
+        valid = edges_at >= 0
+        flat_basis = np.repeat(used, edges_at.shape[1])[valid.ravel()]
+        flat_edge = edges_at[valid]
+        vals = self._edge_terms(white_new, self._white_bases[flat_basis], flat_edge)  # (M, C)
+        full = np.full((white_new.shape[0],) + edges_at.shape, -np.inf)
         full[:, valid] = vals
         return logsumexp(full, axis=2) - np.log(self.degree[used])
 
-    def _mix(self, pose_term: np.ndarray, man: np.ndarray, dfn: np.ndarray) -> np.ndarray:
+    def _mix(
+        self, pose_term: np.ndarray, manifold_term: np.ndarray, defensive_term: np.ndarray
+    ) -> np.ndarray:
         if self.defensive_fraction == 0.0:
-            return pose_term + man
-        return pose_term + log_add_exp(self._log_1m_eps + man, self._log_eps + dfn)
+            return pose_term + manifold_term
+        return pose_term + log_add_exp(
+            self._log_manifold + manifold_term, self._log_defensive + defensive_term
+        )
 
-    def _parent_side(self, par: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _parent_side(self, parents: np.ndarray) -> tuple[np.ndarray, ...]:
         """Per-parent precomputations (manifold location, whitened pose and articulation).
 
         A filter evaluates the pairwise density in blocks of children against the same
@@ -345,78 +373,97 @@ class ManifoldProposal:
         (an O(N D) comparison against the O(N E) location it saves).
         """
         cached = self._parent_memo
-        if cached is not None and cached[0].shape == par.shape and np.array_equal(cached[0], par):
+        if (cached is not None and cached[0].shape == parents.shape
+                and np.array_equal(cached[0], parents)):  # fmt: skip
             return cached[1]
-        p = self.state_space.pose_dim
-        e, s, at = self.locate(par[:, p:])
-        out = (e, s, at, self._pose.whiten(par[:, :p]), self._defensive.whiten(par[:, p:]))
-        self._parent_memo = (par.copy(), out)
+        pose_dim = self.state_space.pose_dim
+        edge, position, at_basis = self.locate(parents[:, pose_dim:])
+        out = (
+            edge,
+            position,
+            at_basis,
+            self._pose.whiten(parents[:, :pose_dim]),
+            self._defensive.whiten(parents[:, pose_dim:]),
+        )
+        self._parent_memo = (parents.copy(), out)
         return out
 
     def log_density(
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
     ) -> np.ndarray:
         """Pairwise ``log q(new[m] | parents[n])``: ``(M, D), (N, D) -> (M, N)``."""
-        d, p = self.state_space.dim, self.state_space.pose_dim
-        new = _check_states(new, d, "new")
-        par = _check_states(parents, d, "parents")
-        e, s, at, pose_w, def_w = self._parent_side(par)
+        dim, pose_dim = self.state_space.dim, self.state_space.pose_dim
+        new = _check_states(new, dim, "new")
+        parents = _check_states(parents, dim, "parents")
+        edge, position, at_basis, white_pose, white_walk = self._parent_side(parents)
 
-        def block(nb: np.ndarray) -> np.ndarray:
-            pose_term = self._pose.log_norm - 0.5 * sq_dist(self._pose.whiten(nb[:, :p]), pose_w)
-            dfn = 0.0
+        def block(new_rows: np.ndarray) -> np.ndarray:
+            pose_term = self._pose.log_norm - 0.5 * sq_dist(
+                self._pose.whiten(new_rows[:, :pose_dim]), white_pose
+            )
+            defensive_term = 0.0
             if self.defensive_fraction:
-                dfn = self._defensive.log_norm - 0.5 * sq_dist(
-                    self._defensive.whiten(nb[:, p:]), def_w
+                defensive_term = self._defensive.log_norm - 0.5 * sq_dist(
+                    self._defensive.whiten(new_rows[:, pose_dim:]), white_walk
                 )
-            man = self._manifold_pairwise(self._g1.whiten(nb[:, p:]), e, s, at)
-            return self._mix(pose_term, man, dfn)
+            white_new = self._manifold_noise.whiten(new_rows[:, pose_dim:])
+            manifold_term = self._manifold_pairwise(white_new, edge, position, at_basis)
+            return self._mix(pose_term, manifold_term, defensive_term)
 
         return in_row_blocks(
-            lambda rows: block(new[rows]), new.shape[0], default_block_size(par.shape[0])
+            lambda rows: block(new[rows]), new.shape[0], default_block_size(parents.shape[0])
         )
 
     def log_density_paired(
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
     ) -> np.ndarray:
         """Paired ``log q(new[i] | parents[i])``: ``-> (N,)``."""
-        d, p = self.state_space.dim, self.state_space.pose_dim
-        new = _check_states(new, d, "new")
-        par = _check_states(parents, d, "parents")
-        if new.shape[0] != par.shape[0]:
-            raise ValueError(f"new and parents must have the same rows: {new.shape}, {par.shape}")
-        pose_term = self._pose.log_density_paired(new[:, :p], par[:, :p])
-        dfn = self._defensive.log_density_paired(new[:, p:], par[:, p:])
-        e, s, at = self.locate(par[:, p:])
-        y = self._g1.whiten(new[:, p:])
-        man = np.empty(new.shape[0])
-        inner = at < 0
+        dim, pose_dim = self.state_space.dim, self.state_space.pose_dim
+        new = _check_states(new, dim, "new")
+        parents = _check_states(parents, dim, "parents")
+        if new.shape[0] != parents.shape[0]:
+            raise ValueError(
+                f"new and parents must have the same rows: {new.shape}, {parents.shape}"
+            )
+        pose_term = self._pose.log_density_paired(new[:, :pose_dim], parents[:, :pose_dim])
+        defensive_term = self._defensive.log_density_paired(
+            new[:, pose_dim:], parents[:, pose_dim:]
+        )
+        edge, position, at_basis = self.locate(parents[:, pose_dim:])
+        white_new = self._manifold_noise.whiten(new[:, pose_dim:])
+        manifold_term = np.empty(new.shape[0])
+        inner = at_basis < 0
         if np.any(inner):
-            ei = e[inner]
-            mw = self._wb[self.edges[ei, 1]] + s[inner, None] * self._ww[ei]
-            man[inner] = self._edge_terms_paired(y[inner], mw, ei)
+            white_means = self._interior_means(edge[inner], position[inner])
+            manifold_term[inner] = self._edge_terms_paired(
+                white_new[inner], white_means, edge[inner]
+            )
         if np.any(~inner):
-            b = at[~inner]
-            inc = self._inc[b]  # (n, width)
-            valid = inc >= 0
-            rows = np.repeat(np.arange(b.shape[0]), inc.shape[1])[valid.ravel()]
-            vals = self._edge_terms_paired(y[~inner][rows], self._wb[b[rows]], inc[valid])
-            full = np.full(inc.shape, -np.inf)
+            basis = at_basis[~inner]
+            edges_at = self._edges_at[basis]  # (n, width)
+            valid = edges_at >= 0
+            rows = np.repeat(np.arange(basis.shape[0]), edges_at.shape[1])[valid.ravel()]
+            vals = self._edge_terms_paired(
+                white_new[~inner][rows], self._white_bases[basis[rows]], edges_at[valid]
+            )
+            full = np.full(edges_at.shape, -np.inf)
             full[valid] = vals
-            man[~inner] = logsumexp(full, axis=1) - np.log(self.degree[b])
-        return self._mix(pose_term, man, dfn)
+            manifold_term[~inner] = logsumexp(full, axis=1) - np.log(self.degree[basis])
+        return self._mix(pose_term, manifold_term, defensive_term)
 
-    def _edge_terms_paired(self, y: np.ndarray, mw: np.ndarray, edge: np.ndarray) -> np.ndarray:
-        r = y - mw
-        proj = (r * self._ww[edge]).sum(1)
-        quad = (r * r).sum(1) - self._c[edge] * proj * proj
-        return self._log_norm_e[edge] - 0.5 * quad
+    def _edge_terms_paired(
+        self, white_new: np.ndarray, white_means: np.ndarray, edge: np.ndarray
+    ) -> np.ndarray:
+        residual = white_new - white_means
+        along = (residual * self._white_dirs[edge]).sum(1)
+        quad = (residual * residual).sum(1) - self._rank_one_factor[edge] * along * along
+        return self._edge_log_norm[edge] - 0.5 * quad
 
 
 class RandomSearchProposal:
     """The paper's first baseline: hypotheses from a fixed Gaussian around the last estimate.
 
-    ``q(x') = N(x'; c, Sigma)`` with ``c`` the previous estimate. The centre is the
+    ``q(x') = N(x'; c, Sigma)`` with the centre ``c`` the previous estimate. The centre is the
     explicitly set :attr:`center` when there is one (:meth:`recenter`, which
     :meth:`smc.ParticleFilter.run` calls before every frame with the previous weighted set:
     :class:`smc.interfaces.Recentred`; or :meth:`set_center`); otherwise it is the mean of the
@@ -445,7 +492,7 @@ class RandomSearchProposal:
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
         self.cov = check_covariance(cov, "cov", state_space.dim)
-        self._g = GaussianKernel(self.cov)
+        self._kernel = GaussianKernel(self.cov)
         self.center: np.ndarray | None = None
         self._used_center: np.ndarray | None = None
 
@@ -466,27 +513,28 @@ class RandomSearchProposal:
         In a configuration space the isotropic joint covariance is pushed into it,
         ``P^T (joint_sigma^2 I) P`` (see :meth:`StateSpace.joint_covariance_to_articulation`).
         """
-        sp = state_space
-        art = sp.joint_covariance_to_articulation(np.eye(sp.n_joints) * float(joint_sigma) ** 2)
-        cov = np.zeros((sp.dim, sp.dim))
-        cov[sp.pose_dim :, sp.pose_dim :] = art
-        if sp.pose_dim:
+        space = state_space
+        joint_cov = np.eye(space.n_joints) * float(joint_sigma) ** 2
+        art = space.joint_covariance_to_articulation(joint_cov)
+        cov = np.zeros((space.dim, space.dim))
+        cov[space.pose_dim :, space.pose_dim :] = art
+        if space.pose_dim:
             if pose_sigma is None:
-                raise ValueError(f"pose_sigma is required: the pose has {sp.pose_dim} dims")
-            cov[: sp.pose_dim, : sp.pose_dim] = covariance_from_sigmas(
-                pose_sigma, "pose_sigma", sp.pose_dim
+                raise ValueError(f"pose_sigma is required: the pose has {space.pose_dim} dims")
+            cov[: space.pose_dim, : space.pose_dim] = covariance_from_sigmas(
+                pose_sigma, "pose_sigma", space.pose_dim
             )
-        return cls(sp, cov)
+        return cls(space, cov)
 
     def set_center(self, center: np.ndarray | None) -> None:
         """Fix the centre for the next proposals (``None``: use the parents' mean)."""
         if center is None:
             self.center = None
             return
-        c = np.asarray(center, dtype=float).reshape(-1)
-        if c.shape != (self.state_space.dim,) or not np.all(np.isfinite(c)):
+        centre = np.asarray(center, dtype=float).reshape(-1)
+        if centre.shape != (self.state_space.dim,) or not np.all(np.isfinite(centre)):
             raise ValueError(f"center must be a finite ({self.state_space.dim},) vector")
-        self.center = c
+        self.center = centre
 
     def recenter(self, particles: Any) -> None:
         """Centre the next proposals on the weighted mean of ``particles`` (a ParticleSet).
@@ -507,10 +555,10 @@ class RandomSearchProposal:
         prior: Any = None,
     ) -> np.ndarray:
         """Draw ``N`` hypotheses around the centre: ``(N, D) -> (N, D)``."""
-        par = _check_states(parents, self.state_space.dim, "parents")
-        c = self._centre_for(par)
-        self._used_center = c
-        return self._g.sample(np.broadcast_to(c, par.shape), rng)
+        parents = _check_states(parents, self.state_space.dim, "parents")
+        centre = self._centre_for(parents)
+        self._used_center = centre
+        return self._kernel.sample(np.broadcast_to(centre, parents.shape), rng)
 
     def _density_centre(self, parents: np.ndarray) -> np.ndarray:
         return self._used_center if self._used_center is not None else self._centre_for(parents)
@@ -519,18 +567,19 @@ class RandomSearchProposal:
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
     ) -> np.ndarray:
         """Pairwise ``(M, N)``; every column is the same (``q`` ignores the parent index)."""
-        d = self.state_space.dim
-        new = _check_states(new, d, "new")
-        par = _check_states(parents, d, "parents")
-        col = self._g.log_density_paired(new, np.broadcast_to(self._density_centre(par), new.shape))
-        return np.repeat(col[:, None], par.shape[0], axis=1)
+        dim = self.state_space.dim
+        new = _check_states(new, dim, "new")
+        parents = _check_states(parents, dim, "parents")
+        centre = np.broadcast_to(self._density_centre(parents), new.shape)
+        column = self._kernel.log_density_paired(new, centre)
+        return np.repeat(column[:, None], parents.shape[0], axis=1)
 
     def log_density_paired(
         self, new: np.ndarray, parents: np.ndarray, observation: Any = None, prior: Any = None
     ) -> np.ndarray:
         """Paired ``(N,)`` log density of each hypothesis."""
-        d = self.state_space.dim
-        new = _check_states(new, d, "new")
-        par = _check_states(parents, d, "parents")
-        centre = np.broadcast_to(self._density_centre(par), new.shape)
-        return self._g.log_density_paired(new, centre)
+        dim = self.state_space.dim
+        new = _check_states(new, dim, "new")
+        parents = _check_states(parents, dim, "parents")
+        centre = np.broadcast_to(self._density_centre(parents), new.shape)
+        return self._kernel.log_density_paired(new, centre)
