@@ -94,26 +94,26 @@ class NaturalPosePrior:
         weight: float = 1.0,
         groups: Sequence[Sequence[int]] | None = None,
     ) -> None:
-        j = state_space.n_joints
-        mu = np.asarray(mean, dtype=float).reshape(-1)
-        if mu.shape != (j,) or not np.all(np.isfinite(mu)):
-            raise ValueError(f"mean must be a finite ({j},) vector, got shape {mu.shape}")
-        c = check_covariance(cov, "cov", j)
-        chol = np.linalg.cholesky(c)
+        n_joints = state_space.n_joints
+        mean = np.asarray(mean, dtype=float).reshape(-1)
+        if mean.shape != (n_joints,) or not np.all(np.isfinite(mean)):
+            raise ValueError(f"mean must be a finite ({n_joints},) vector, got shape {mean.shape}")
+        cov = check_covariance(cov, "cov", n_joints)
+        chol = np.linalg.cholesky(cov)
         if not (np.isfinite(weight) and weight >= 0):
             raise ValueError(f"weight must be a finite number >= 0, got {weight}")
         self.state_space = state_space
-        self.mean = mu
-        self.cov = c
+        self.mean = mean
+        self.cov = cov
         self.weight = float(weight)
-        self.precision = np.linalg.inv(c)
-        self._log_norm = -0.5 * j * LOG_2PI - float(np.log(np.diag(chol)).sum())
+        self.precision = np.linalg.inv(cov)
+        self._log_norm = -0.5 * n_joints * LOG_2PI - float(np.log(np.diag(chol)).sum())
         if groups is None:
-            groups = [list(range(j))]
-        self.groups = [np.asarray(list(g), dtype=np.int64) for g in groups]
+            groups = [list(range(n_joints))]
+        self.groups = [np.asarray(list(group), dtype=np.int64) for group in groups]
         seen = np.concatenate(self.groups) if self.groups else np.zeros(0, dtype=np.int64)
-        if seen.size and (seen.min() < 0 or seen.max() >= j):
-            raise ValueError(f"groups must hold joint indices in [0, {j})")
+        if seen.size and (seen.min() < 0 or seen.max() >= n_joints):
+            raise ValueError(f"groups must hold joint indices in [0, {n_joints})")
         if np.unique(seen).size != seen.size:
             raise ValueError("groups must not share joints")
 
@@ -122,36 +122,44 @@ class NaturalPosePrior:
         """State dimension D."""
         return self.state_space.dim
 
-    def _u(self, states: np.ndarray) -> np.ndarray:
-        x = np.asarray(states, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.state_space.dim:
-            raise ValueError(f"states must be (N, {self.state_space.dim}), got shape {x.shape}")
-        theta, _ = self.state_space.to_render(x) if self.state_space.pose != "none" else (
-            self.state_space.articulation_to_joint_angles(x), None)  # fmt: skip
+    def _deviation(self, states: np.ndarray) -> np.ndarray:
+        """Joint angles of ``states`` minus the mean, ``(N, J)``."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != self.state_space.dim:
+            raise ValueError(
+                f"states must be (N, {self.state_space.dim}), got shape {states.shape}"
+            )
+        theta, _ = self.state_space.to_render(states) if self.state_space.pose != "none" else (
+            self.state_space.articulation_to_joint_angles(states), None)  # fmt: skip
         return theta - self.mean
 
     def log_density(self, states: np.ndarray) -> np.ndarray:
         """``w log N(theta(x); mu, C)`` for every state, ``(N,)``."""
-        u = self._u(states)
-        q = np.einsum("ni,ij,nj->n", u, self.precision, u)
-        return self.weight * (self._log_norm - 0.5 * q)
+        deviation = self._deviation(states)
+        quad = np.einsum("ni,ij,nj->n", deviation, self.precision, deviation)
+        return self.weight * (self._log_norm - 0.5 * quad)
 
     def log_density_parts(self, states: np.ndarray) -> np.ndarray:
         """``(N, K)`` ordered conditional parts (the normaliser in part 0); rows sum to
         :meth:`log_density` when the groups cover every joint."""
-        u = self._u(states)
-        out = np.zeros((u.shape[0], len(self.groups)))
+        deviation = self._deviation(states)
+        out = np.zeros((deviation.shape[0], len(self.groups)))
         done = np.zeros(0, dtype=np.int64)
-        for k, g in enumerate(self.groups):
-            if g.size:
-                ug = u[:, g]
-                q = np.einsum("ni,ij,nj->n", ug, self.precision[np.ix_(g, g)], ug)
+        for part, group in enumerate(self.groups):
+            if group.size:
+                in_group = deviation[:, group]
+                quad = np.einsum(
+                    "ni,ij,nj->n", in_group, self.precision[np.ix_(group, group)], in_group
+                )
                 if done.size:
-                    q += 2.0 * np.einsum(
-                        "ni,ij,nj->n", ug, self.precision[np.ix_(g, done)], u[:, done]
+                    quad += 2.0 * np.einsum(
+                        "ni,ij,nj->n",
+                        in_group,
+                        self.precision[np.ix_(group, done)],
+                        deviation[:, done],
                     )
-                out[:, k] = -0.5 * self.weight * q
-                done = np.concatenate([done, g])
+                out[:, part] = -0.5 * self.weight * quad
+                done = np.concatenate([done, group])
         if out.shape[1]:
             out[:, 0] += self.weight * self._log_norm
         return out
