@@ -86,6 +86,7 @@ plugins:
 nav:
   - Home: index.md
   - Concepts: concepts.md
+  - Architecture: architecture.md
   - The hand model: hand_model.md
   - The configuration space: configuration_space.md
   - Tracking that holds: robust_tracking.md

@@ -1,5 +1,5 @@
 """Docs commands work as printed from the repository root: relative paths in a config
-resolve against the config's folder (issue 13)."""
+resolve against the config's folder."""
 
 from pathlib import Path
 

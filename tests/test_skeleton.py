@@ -2,13 +2,22 @@ import subprocess
 import sys
 
 import hand
-import smc
 
 
-def test_packages_import_and_layout_is_20_joints():
+def test_the_hand_has_20_distinct_joints():
     assert len(hand.JOINT_NAMES) == 20
     assert len(set(hand.JOINT_NAMES)) == 20
-    assert hasattr(smc, "Proposal")
+
+
+def test_smc_knows_nothing_of_hands():
+    """The layers: experiments -> hand -> smc; importing smc loads neither of the others."""
+    code = (
+        "import sys, smc; "
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'hand', 'experiments'}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
 
 
 def test_cli_help_runs():

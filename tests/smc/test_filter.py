@@ -23,7 +23,7 @@ def _pf(model=M4, **kw):
     return smc.ParticleFilter(**args)
 
 
-def test_issue_example_runs_exactly_as_written():
+def test_example_with_every_component_named_runs():
     mean, cov = np.zeros(2), np.eye(2)
     A, Q, H, R = 0.9 * np.eye(2), 0.1 * np.eye(2), np.eye(2), 0.5 * np.eye(2)
     pf = smc.ParticleFilter(
