@@ -41,6 +41,7 @@ if str(ROOT) not in sys.path:
 
 from experiments.io import atomic_write_text, write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
+from experiments.records import RunOutcome, RunRecord  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
 from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
 from experiments.sweep import run_sweep  # noqa: E402
@@ -80,12 +81,12 @@ def sequences(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     return paths, note
 
 
-def rows_by(payloads: list[dict[str, Any]]) -> dict[tuple[str, int], list[dict[str, Any]]]:
+def rows_by(records: list[RunOutcome]) -> dict[tuple[str, int], list[RunRecord]]:
     """Finished runs grouped by (method, N)."""
     out: dict[tuple[str, int], list[dict[str, Any]]] = {}
-    for p in payloads:
-        if p.get("status") == "ok":
-            out.setdefault((p["method"], int(p["summary"]["n_particles"])), []).append(p)
+    for p in records:
+        if isinstance(p, RunRecord):
+            out.setdefault((p.method, int(p.summary.n_particles)), []).append(p)
     return out
 
 
@@ -169,15 +170,15 @@ def main(argv: list[str] | None = None) -> int:
               for m, ns in curves_n.items()]  # fmt: skip
     res = run_sweep(cfg, out, grids, executor=args.executor, workers=args.workers,
                     address=args.address, progress=not quick)  # fmt: skip
-    payloads = res.payloads
+    records = res.records
     n_runs = len(res.ran)
-    by = rows_by(payloads)
-    failed = [p for p in payloads if p.get("status") != "ok"]
+    by = rows_by(records)
+    failed = res.failed
 
-    def at_table_n(p: dict[str, Any]) -> bool:
-        return p["summary"]["n_particles"] == cfg.method(p["method"]).n_particles
+    def at_table_n(p: RunRecord) -> bool:
+        return p.summary.n_particles == cfg.method(p.method).n_particles
 
-    table_runs = [p for p in payloads if p.get("status") == "ok" and at_table_n(p)]
+    table_runs = [p for p in records if isinstance(p, RunRecord) and at_table_n(p)]
     summaries = method_summaries(table_runs)
     summaries = {m: summaries[m] for m in METHODS if m in summaries}
     base_fps = (summaries.get(BASELINE, {}).get("aggregate") or {}).get("fps")
@@ -187,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     for m, ns in curves_n.items():
         curves[m] = {}
         for n in ns:
-            tf = [p["summary"]["tracked_fraction"] for p in by.get((m, n), [])]
+            tf = [p.summary.tracked_fraction for p in by.get((m, n), [])]
             if tf:
                 curves[m][n] = (float(np.mean(tf)), float(np.std(tf)))
 
@@ -200,9 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tracked fraction vs N, {m}: " + ", ".join(
             f"N={n}: {mu:.2f} ± {sd:.2f}" for n, (mu, sd) in sorted(pts.items())))  # fmt: skip
     if failed:
-        print(f"{len(failed)} runs failed, e.g. {failed[0]['error']}")
+        print(f"{len(failed)} runs failed, e.g. {failed[0].error}")
     wall = time.perf_counter() - t0
-    print(f"{n_runs} runs executed now ({len(payloads)} in all), {wall:.0f} s; sweep in {out}")
+    print(f"{n_runs} runs executed now ({len(records)} in all), {wall:.0f} s; sweep in {out}")
 
     figures = {
         "sequences": len(paths),

@@ -45,6 +45,7 @@ if str(ROOT) not in sys.path:
 from benchmarks.paper_comparison import write_docs as _write_section  # noqa: E402
 from experiments.io import write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
+from experiments.records import RunOutcome, RunRecord  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
 from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
 from experiments.sweep import run_sweep  # noqa: E402
@@ -85,17 +86,17 @@ def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     return paths, f"{len(paths)} test-subject recordings: " + ", ".join(RECORDINGS)
 
 
-def per_recording(payloads: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+def per_recording(records: list[RunOutcome]) -> dict[str, dict[str, dict[str, Any]]]:
     """``{method: {recording: {tracked (mean over seeds), lost (runs), runs}}}``."""
-    out: dict[str, dict[str, list[dict[str, Any]]]] = {}
-    for p in payloads:
-        if p.get("status") == "ok":
-            out.setdefault(p["method"], {}).setdefault(p["sequence"]["name"], []).append(p)
+    out: dict[str, dict[str, list[RunRecord]]] = {}
+    for p in records:
+        if isinstance(p, RunRecord):
+            out.setdefault(p.method, {}).setdefault(p.sequence["name"], []).append(p)
     return {
         m: {
             r: {
-                "tracked": float(np.mean([p["summary"]["tracked_fraction"] for p in ps])),
-                "lost": sum(p["summary"]["lost_at_frame"] is not None for p in ps),
+                "tracked": float(np.mean([p.summary.tracked_fraction for p in ps])),
+                "lost": sum(p.summary.lost_at_frame is not None for p in ps),
                 "runs": len(ps),
             }
             for r, ps in sorted(recs.items())
@@ -186,19 +187,19 @@ def main(argv: list[str] | None = None) -> int:
     res = run_sweep(cfg, out, [{"sequence.path": paths}], executor=args.executor,
                     workers=args.workers, address=args.address,
                     progress=not args.quick)  # fmt: skip
-    payloads = res.payloads
-    ok = [p for p in payloads if p.get("status") == "ok"]
-    failed = [p for p in payloads if p.get("status") != "ok"]
+    records = res.records
+    ok = [p for p in records if isinstance(p, RunRecord)]
+    failed = res.failed
     summaries = method_summaries(ok)
     summaries = {m.name: summaries[m.name] for m in cfg.methods if m.name in summaries}
     per = per_recording(ok)
-    names = sorted({p["sequence"]["name"] for p in ok})
+    names = sorted({p.sequence["name"] for p in ok})
     table: dict[str, dict[str, Any]] = {}
     for m, s in summaries.items():
         a = dict(s.get("aggregate") or {})
         recs = per.get(m, {})
         a["min_tracked_fraction"] = min((c["tracked"] for c in recs.values()), default=None)
-        hl = np.mean([p["sequence"]["hand_length_px"] for p in ok if p["method"] == m])
+        hl = np.mean([p.sequence["hand_length_px"] for p in ok if p.method == m])
         tip = a.get("mean_tip_error_px")
         a["tip_error_hl"] = None if tip is None else float(tip / hl)
         table[m] = a
@@ -210,9 +211,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{m}: min tracked over recordings {a['min_tracked_fraction']}, "
               f"tip error {a['tip_error_hl']} of the hand length")  # fmt: skip
     if failed:
-        print(f"{len(failed)} runs failed, e.g. {failed[0].get('error')}")
+        print(f"{len(failed)} runs failed, e.g. {failed[0].error}")
     wall = time.perf_counter() - t0
-    print(f"{len(res.ran)} runs executed now ({len(payloads)} in all), {wall:.0f} s; "
+    print(f"{len(res.ran)} runs executed now ({len(records)} in all), {wall:.0f} s; "
           f"sweep in {out}")  # fmt: skip
     figures = {"recordings": names, "source": note, "seeds": seeds, "frames": frames,
                "table": table, "per_recording": per, "failed_runs": len(failed),

@@ -18,10 +18,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+from skimage import draw
 
 from experiments.config import ExperimentConfig
 from experiments.io import atomic_path
+from experiments.records import RunOutcome, RunRecord
 from experiments.scene import Scene
+from hand.model.overlay import BACK_COLOUR, FRONT_COLOUR, draw_projection, save_gif
 
 __all__ = [
     "overlay_frames",
@@ -68,8 +72,6 @@ def overlay_frames(
     model: Any, images: np.ndarray, joint_angles: np.ndarray, poses: np.ndarray
 ) -> list[np.ndarray]:
     """``images[t]`` with the model at ``joint_angles[t]``, ``poses[t]`` drawn over it."""
-    from hand.model.overlay import draw_projection
-
     images = np.asarray(images)
     proj = model.project(np.asarray(joint_angles, dtype=float), np.asarray(poses, dtype=float))
     shape = tuple(images.shape[1:3])
@@ -81,10 +83,6 @@ def overlay_frames(
 
 def _outline(out: np.ndarray, proj: Any, t: int, width: int = 2) -> None:
     """Draw the patches' outlines of pose ``t`` (front green, back red) into ``out``."""
-    from skimage import draw
-
-    from hand.model.overlay import BACK_COLOUR, FRONT_COLOUR
-
     shape = out.shape[:2]
     for link in np.argsort(proj.depth[t], kind="stable"):
         q = proj.quads[t, link]
@@ -102,8 +100,6 @@ def _outline(out: np.ndarray, proj: Any, t: int, width: int = 2) -> None:
 
 def _fill(out: np.ndarray, proj: Any, t: int, alpha: float = 0.45) -> None:
     """Fill the patches of pose ``t`` with :data:`TRUTH_COLOUR` into ``out``."""
-    from skimage import draw
-
     col = np.array(TRUTH_COLOUR, dtype=float)
     mask = np.zeros(out.shape[:2], dtype=bool)
     for link in range(proj.quads.shape[1]):
@@ -141,8 +137,6 @@ def comparison_frames(
 
 def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 10.0) -> Path:
     """Write ``frames`` as a looping GIF, atomically; returns the path."""
-    from hand.model.overlay import save_gif
-
     path = Path(path)
     with atomic_path(path) as tmp:  # the temporary file keeps the .gif suffix
         save_gif(tmp, np.stack(frames), fps=fps)
@@ -150,8 +144,6 @@ def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 10.0)
 
 
 def _font(size: int) -> Any:
-    from PIL import ImageFont
-
     try:
         return ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1: the fixed bitmap font
@@ -160,8 +152,6 @@ def _font(size: int) -> Any:
 
 def _label(frame: np.ndarray, lines: Sequence[str], size: int = 12) -> np.ndarray:
     """A dark banner with one or more lines of text above the frame."""
-    from PIL import Image, ImageDraw
-
     w = frame.shape[1]
     step = size + 4
     banner = Image.new("RGB", (w, step * len(lines) + 4), (24, 24, 24))
@@ -175,7 +165,7 @@ def _label(frame: np.ndarray, lines: Sequence[str], size: int = 12) -> np.ndarra
 def write_overlay_gifs(
     out_dir: Path,
     scene: Scene,
-    payloads: Sequence[Mapping[str, Any]],
+    records: Sequence[RunOutcome],
     picks: Mapping[str, str],
     config: ExperimentConfig | None = None,
 ) -> list[Path]:
@@ -191,8 +181,9 @@ def write_overlay_gifs(
         Where the GIFs go.
     scene
         The experiment's scene (the model and the frames).
-    payloads
-        The runs' records (``arrays``: ``estimate_angles``, ``estimate_pose``, ``tip_error``).
+    records
+        The runs' records (their ``frames``: the estimate and the fingertip error; runs
+        without frames are left out).
     picks
         ``{kind: method}``, e.g. ``{"best": "manifold_is"}``.
     config
@@ -212,23 +203,24 @@ def write_overlay_gifs(
     written = []
     for kind, method in picks.items():
         runs = sorted(
-            (p for p in payloads if p["method"] == method and p.get("status") == "ok"),
-            key=lambda p: p["seed"],
-        )
+            (r for r in records if isinstance(r, RunRecord) and r.method == method
+             and r.frames is not None),
+            key=lambda r: r.seed,
+        )  # fmt: skip
         if not runs:
             continue
         p = runs[0]
-        arr = p["arrays"]
+        run = p.frames
         frames = comparison_frames(
-            model, images, np.asarray(arr["estimate_angles"])[idx],
-            np.asarray(arr["estimate_pose"])[idx], truth_a, truth_p,
+            model, images, np.asarray(run.estimate_angles)[idx],
+            np.asarray(run.estimate_pose)[idx], truth_a, truth_p,
         )  # fmt: skip
-        tip = np.asarray(arr["tip_error"])[idx]
+        tip = np.asarray(run.tip_error)[idx]
         labelled = []
         for i, t in enumerate(idx):
             err = f"tip error {tip[i]:.1f} px" if np.isfinite(tip[i]) else "no tip truth"
             labelled.append(_label(frames[i], [
-                f"{kind}: {method} (seed {p['seed']})",
+                f"{kind}: {method} (seed {p.seed})",
                 f"frame {t + 1}/{seq.n_frames}, {err}",
                 legend,
             ], size=max(9, min(13, images.shape[2] // 25))))  # fmt: skip

@@ -25,14 +25,15 @@ import argparse
 import os
 import sys
 import warnings
+from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
 
 from experiments.errors import ExperimentError
-from experiments.experiment import run_experiment
+from experiments.experiment import ExperimentResult, run_experiment
 from experiments.io import read_json
 from experiments.loading import config_hash, dump_config, load_config, select_methods
+from experiments.records import RunFailure
 from experiments.registry import default_registry
 from experiments.report import format_table
 from experiments.sequences import check_sequence
@@ -150,7 +151,7 @@ def _mode(args: argparse.Namespace) -> str:
     return "overwrite" if args.overwrite else "resume" if args.resume else "new"
 
 
-def _print_result(result: Any) -> None:
+def _print_result(result: ExperimentResult) -> None:
     print(result.table, end="")
     if result.resumed:
         print(f"kept {len(result.resumed)} finished runs: {', '.join(result.resumed)}")
@@ -173,9 +174,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 1 if result.failed else 0
 
 
-def _report_failures(failed: list[dict]) -> None:
-    for p in failed:
-        print(f"FAILED {p['method']} seed={p['seed']}: {p['error']}", file=sys.stderr)
+def _report_failures(failed: Sequence[RunFailure]) -> None:
+    for f in failed:
+        print(f"FAILED {f.method} seed={f.seed}: {f.error}", file=sys.stderr)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -211,12 +212,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     summary = read_json(Path(out) / "summary.json")
     print(format_table(summary["groups"]), end="")
     print(
-        f"{len(res.payloads)} runs: {len(res.ran)} ran, {len(res.skipped)} already done, "
+        f"{len(res.records)} runs: {len(res.ran)} ran, {len(res.skipped)} already done, "
         f"{len(res.failed)} failed; results in {out}"
     )
-    for p in res.failed:
-        print(f"FAILED {p['method']} seed={p['seed']} {p.get('point')}: {p['error']}",
-              file=sys.stderr)  # fmt: skip
+    for f in res.failed:
+        print(f"FAILED {f.method} seed={f.seed} {f.point}: {f.error}", file=sys.stderr)
     return 1 if res.failed else 0
 
 

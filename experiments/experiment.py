@@ -36,6 +36,7 @@ from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
 from experiments.io import atomic_write_text, format_csv, parse_csv, read_json
 from experiments.loading import config_hash, dump_config, load_config
+from experiments.records import RunFailure, RunFrames, RunOutcome, RunRecord, RunSummary
 from experiments.report import method_summaries, ranked_methods, write_run_report
 from experiments.scene import cached_scene
 from experiments.sweep import expand_runs, run_specs
@@ -54,27 +55,52 @@ OUT_MODES: tuple[str, ...] = ("new", "overwrite", "resume")
 
 # the files a run writes (and --overwrite removes): top level, and inside method folders
 _TOP_FILES = ("config.yaml", "summary.json", "report.md", "*.png", "overlay_*.gif")
-_METHOD_FILES = ("frames.csv", "trajectory_seed*.csv", "error_seed*.txt")
+_METHOD_FILES = (
+    "frames.csv",
+    "trajectory_seed*.csv",
+    "smoothed_trajectory_seed*.csv",
+    "error_seed*.txt",
+)
 _MARKERS = ("config.yaml", "summary.json", "report.md")
 
 
 @dataclass
 class ExperimentResult:
-    """What :func:`run_experiment` produced."""
+    """What :func:`run_experiment` produced.
+
+    Attributes
+    ----------
+    out_dir
+        The output folder.
+    summary
+        What ``summary.json`` holds.
+    table
+        The Markdown table of the methods.
+    records
+        Every run's record (method x seed, in the config's order), with its frames.
+    wall_s
+        Seconds of the whole experiment.
+    notes
+        The failed runs' errors, one line each.
+    outcome
+        The sentences of :func:`experiments.report.describe_outcomes`.
+    resumed
+        ``"<method> seed <S>"`` of the runs kept from an earlier run (``mode="resume"``).
+    """
 
     out_dir: Path
     summary: dict[str, Any]
     table: str
-    payloads: list[dict[str, Any]]
+    records: list[RunOutcome]
     wall_s: float
     notes: list[str] = field(default_factory=list)
     outcome: list[str] = field(default_factory=list)
     resumed: list[str] = field(default_factory=list)
 
     @property
-    def failed(self) -> list[dict[str, Any]]:
-        """Payloads of runs that raised."""
-        return [p for p in self.payloads if p.get("status") != "ok"]
+    def failed(self) -> list[RunFailure]:
+        """The runs that raised."""
+        return [r for r in self.records if isinstance(r, RunFailure)]
 
 
 def default_out_dir(config: ExperimentConfig) -> Path:
@@ -84,15 +110,28 @@ def default_out_dir(config: ExperimentConfig) -> Path:
     return Path("runs") / f"{config.name}-{config_hash(config)[:8]}"
 
 
-def stack_frames(payloads: Sequence[dict[str, Any]]) -> str:
-    """One CSV of several seeds' frames.csv texts, with a leading ``seed`` column."""
-    lines: list[str] = []
-    for p in sorted(payloads, key=lambda p: p["seed"]):
-        rows = p["frames_csv"].splitlines()
-        if not lines:
-            lines.append("seed," + rows[0])
-        lines += [f"{p['seed']},{r}" for r in rows[1:]]
-    return "\n".join(lines) + "\n"
+def stack_frames(records: Sequence[RunRecord]) -> str:
+    """The CSV text of several seeds' frames (one method), with a leading ``seed`` column.
+
+    Raises
+    ------
+    ValueError
+        When a record has no frames, or the records' columns differ.
+    """
+    runs = sorted(records, key=lambda r: r.seed)
+    if not runs or any(r.frames is None for r in runs):
+        raise ValueError("stack_frames needs at least one record, each with frames")
+    per_run = [r.frames.frames_columns() for r in runs]  # type: ignore[union-attr]
+    names = list(per_run[0])
+    if any(list(cols) != names for cols in per_run):
+        raise ValueError("stack_frames: the runs' frames have different columns")
+    seeds = [
+        np.full(len(cols["frame"]), r.seed, dtype=int)
+        for r, cols in zip(runs, per_run, strict=True)
+    ]
+    columns = {"seed": np.concatenate(seeds)}
+    columns.update({name: np.concatenate([cols[name] for cols in per_run]) for name in names})
+    return format_csv(columns)
 
 
 def _ours(name: str, patterns: Sequence[str]) -> bool:
@@ -152,61 +191,71 @@ def prepare_out_dir(out: Path, config: ExperimentConfig, mode: str = "new") -> N
         )
 
 
-def _finished_payloads(out: Path, config: ExperimentConfig) -> dict[tuple[str, int], dict]:
-    """Payloads of the runs a previous run of the same config left in ``out``, by (method, seed).
+def _finished_records(out: Path, config: ExperimentConfig) -> dict[tuple[str, int], RunRecord]:
+    """The runs a previous run of the same config left in ``out``, by (method, seed).
 
     Rebuilt from ``summary.json`` and ``<method>/frames.csv`` (which hold every number the
-    report needs, written exactly).
+    report needs, written exactly, so the files written again are the same bytes).
     """
     try:
         summary = read_json(out / "summary.json")
     except (OSError, ValueError):
         return {}
-    found: dict[tuple[str, int], dict] = {}
+    found: dict[tuple[str, int], RunRecord] = {}
     seq = summary.get("sequence") or {}
     for m in config.methods:
         entry = (summary.get("methods") or {}).get(m.name) or {}
         path = out / m.name / "frames.csv"
         if not entry.get("per_seed") or not path.is_file():
             continue
-        text = path.read_text(encoding="utf-8")
         try:
-            cols = parse_csv(text)
+            cols = parse_csv(path.read_text(encoding="utf-8"))
         except ValueError:
             continue
-        header, *rows = text.splitlines()
-        names = header.split(",")[1:]
+        if "seed" not in cols:
+            continue
         for key, summ in entry["per_seed"].items():
             seed = int(key)
             sel = cols["seed"] == seed
             if not sel.any():
                 continue
-            frames_csv = (
-                ",".join(names)
-                + "\n"
-                + "".join(
-                    r.split(",", 1)[1] + "\n" for r in rows if r.split(",", 1)[0] == str(seed)
+            try:
+                run_summary = RunSummary.from_dict(summ)
+                frames = RunFrames.from_columns(
+                    {k: v[sel] for k, v in cols.items()}, smoother=run_summary.smoother
                 )
+            except (KeyError, TypeError, ValueError):
+                continue
+            found[(m.name, seed)] = RunRecord(
+                method=m.name,
+                seed=seed,
+                state_space=entry.get("state_space"),
+                weighting=entry.get("weighting"),
+                n_particles=run_summary.n_particles,
+                sequence=seq,
+                summary=run_summary,
+                frames=frames,
+                log_evidence=frames.log_evidence,
             )
-            joints = [n[4:] for n in names if n.startswith("est_") and n[4:] not in
-                      ("tx", "ty", "rotation", "scale")]  # fmt: skip
-            poses = [n for n in ("tx", "ty", "rotation", "scale") if f"est_{n}" in cols]
-            angles = np.stack([cols[f"est_{j}"][sel] for j in joints], axis=1)
-            found[(m.name, seed)] = {
-                "method": m.name, "seed": seed, "status": "ok", "point": {},
-                "state_space": entry.get("state_space"), "weighting": entry.get("weighting"),
-                "n_particles": summ.get("n_particles"), "sequence": seq, "summary": summ,
-                "frames_csv": frames_csv,
-                "trajectory_csv": format_csv({j: angles[:, i] for i, j in enumerate(joints)}),
-                "arrays": {
-                    "tip_error": cols["tip_error_px"][sel],
-                    "joint_error": cols["joint_error_deg"][sel],
-                    "ess_fraction": cols["ess_fraction"][sel],
-                    "estimate_angles": angles,
-                    "estimate_pose": np.stack([cols[f"est_{n}"][sel] for n in poses], axis=1),
-                },
-            }  # fmt: skip
     return found
+
+
+def _write_method_files(folder: Path, records: Sequence[RunOutcome]) -> None:
+    """One method's files: frames.csv (all seeds), the trajectories, the errors."""
+    ok = [r for r in records if isinstance(r, RunRecord) and r.frames is not None]
+    if ok:
+        atomic_write_text(folder / "frames.csv", stack_frames(ok))
+    for r in ok:
+        frames = r.frames
+        atomic_write_text(folder / f"trajectory_seed{r.seed}.csv",
+                          format_csv(frames.trajectory_columns()))  # fmt: skip
+        smoothed = frames.smoothed_trajectory_columns()  # methods[i].smoother
+        if smoothed is not None:
+            atomic_write_text(folder / f"smoothed_trajectory_seed{r.seed}.csv",
+                              format_csv(smoothed))  # fmt: skip
+    for r in records:
+        if isinstance(r, RunFailure):
+            atomic_write_text(folder / f"error_seed{r.seed}.txt", r.traceback)
 
 
 def run_experiment(
@@ -252,32 +301,19 @@ def run_experiment(
     # fails here, once, with the reader's message (the forked pool workers inherit it, and
     # the overlay animations need it in this process anyway)
     scene = cached_scene(config)
-    finished = _finished_payloads(out, config) if mode == "resume" else {}
+    finished = _finished_records(out, config) if mode == "resume" else {}
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", dump_config(config))
     specs = expand_runs(config)
     todo = [s for s in specs if (s.method, s.seed) not in finished]
     fresh = run_specs(todo, executor=executor, workers=workers, progress=progress)
-    by_run = {**finished, **{(p["method"], p["seed"]): p for p in fresh}}
-    payloads = [by_run[(s.method, s.seed)] for s in specs]
+    by_run: dict[tuple[str, int], RunOutcome] = {**finished}
+    by_run.update({(r.method, r.seed): r for r in fresh})
+    records = [by_run[(s.method, s.seed)] for s in specs]
     for m in config.methods:
-        ok = [p for p in payloads if p["method"] == m.name and p.get("status") == "ok"]
-        if ok:
-            atomic_write_text(out / m.name / "frames.csv", stack_frames(ok))
-        for p in ok:
-            atomic_write_text(out / m.name / f"trajectory_seed{p['seed']}.csv",
-                              p["trajectory_csv"])  # fmt: skip
-            if p.get("smoothed_trajectory_csv"):  # methods[i].smoother
-                atomic_write_text(out / m.name / f"smoothed_trajectory_seed{p['seed']}.csv",
-                                  p["smoothed_trajectory_csv"])  # fmt: skip
-        for p in payloads:
-            if p["method"] == m.name and p.get("status") != "ok":
-                atomic_write_text(out / m.name / f"error_seed{p['seed']}.txt", p["traceback"])
-    notes = [
-        f"{p['method']} seed {p['seed']} failed: {p['error']}"
-        for p in payloads
-        if p.get("status") != "ok"
-    ]
+        _write_method_files(out / m.name, [r for r in records if r.method == m.name])
+    notes = [f"{r.method} seed {r.seed} failed: {r.error}"
+             for r in records if isinstance(r, RunFailure)]  # fmt: skip
     info = {
         "experiment": config.name,
         "description": config.description,
@@ -286,7 +322,7 @@ def run_experiment(
     }
     overlays: dict[str, str] = {}
     if config.output.animation:
-        methods = method_summaries(payloads)
+        methods = method_summaries(records)
         ranked = ranked_methods(methods)
         captions = {}
         if ranked:
@@ -299,7 +335,7 @@ def run_experiment(
             ok = [m for m in methods if methods[m].get("aggregate")][:2]
             picks = {f"estimate-{i + 1}": m for i, m in enumerate(ok)}
             captions = {k: "Estimate (no ground truth to rank by)" for k in picks}
-        for kind, gif in zip(picks, write_overlay_gifs(out, scene, payloads, picks, config),
+        for kind, gif in zip(picks, write_overlay_gifs(out, scene, records, picks, config),
                              strict=False):  # fmt: skip
             m = picks[kind]
             err = (methods[m]["aggregate"] or {}).get("mean_tip_error_px")
@@ -309,10 +345,10 @@ def run_experiment(
                 "(front faces green, back red)."
             )
     summary, table = write_run_report(
-        out, payloads, info, plots=config.output.plots, notes=notes, overlays=overlays
+        out, records, info, plots=config.output.plots, notes=notes, overlays=overlays
     )
     return ExperimentResult(
-        out, summary, table, payloads, time.perf_counter() - t0, notes,
+        out, summary, table, records, time.perf_counter() - t0, notes,
         outcome=list(summary.get("outcome", [])),
         resumed=[f"{m} seed {s}" for m, s in finished],
     )  # fmt: skip

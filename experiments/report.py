@@ -22,6 +22,7 @@ import numpy as np
 
 from experiments.io import atomic_path, atomic_write_text, write_json
 from experiments.metrics import DEGENERATE_ESS, aggregate_runs, is_degenerate, rank_key
+from experiments.records import RunFailure, RunOutcome, RunRecord
 
 __all__ = [
     "method_summaries",
@@ -56,34 +57,35 @@ def _fmt(v: Any, spec: str = ".2f", pct: bool = False) -> str:
     return format(v, spec) if isinstance(v, int | float) else str(v)
 
 
-def method_summaries(payloads: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """``{method: {"per_seed": {run: summary}, "aggregate": {...}, ...}}`` from run payloads.
+def method_summaries(records: Sequence[RunOutcome]) -> dict[str, dict[str, Any]]:
+    """``{method: {"per_seed": {run: summary}, "aggregate": {...}, ...}}`` from run records.
 
-    A run is keyed by its seed (``"0"``) when all payloads share one sequence, and by
+    A run is keyed by its seed (``"0"``) when all records share one sequence, and by
     sequence and seed (``"s6_scissors_t1/0"``) when they span several, so that runs of
     different sequences never overwrite each other; the aggregate is over all of them.
     Failed runs appear under ``"failed"`` with their error; they are left out of the
     aggregate.
     """
-    names = {(p.get("sequence") or {}).get("name") for p in payloads}
+    # a failed run's sequence is not known (None): with failures, runs are keyed by both
+    names = {(r.sequence or {}).get("name") for r in records}
 
-    def run_key(p: Mapping[str, Any]) -> str:
+    def run_key(r: RunOutcome) -> str:
         if len(names) <= 1:
-            return str(p["seed"])
-        return f"{(p.get('sequence') or {}).get('name')}/{p['seed']}"
+            return str(r.seed)
+        return f"{(r.sequence or {}).get('name')}/{r.seed}"
 
     out: dict[str, dict[str, Any]] = {}
-    for p in payloads:
-        m = out.setdefault(p["method"], {"per_seed": {}, "failed": {}})
-        key = run_key(p)
+    for r in records:
+        m = out.setdefault(r.method, {"per_seed": {}, "failed": {}})
+        key = run_key(r)
         if key in m["per_seed"] or key in m["failed"]:
-            raise ValueError(f"two runs of method {p['method']!r} share the key {key!r}")
-        if p.get("status") == "ok":
-            m["per_seed"][key] = p["summary"]
-            m.setdefault("state_space", p.get("state_space"))
-            m.setdefault("weighting", p.get("weighting"))
+            raise ValueError(f"two runs of method {r.method!r} share the key {key!r}")
+        if isinstance(r, RunRecord):
+            m["per_seed"][key] = r.summary.to_dict()
+            m.setdefault("state_space", r.state_space)
+            m.setdefault("weighting", r.weighting)
         else:
-            m["failed"][key] = p.get("error")
+            m["failed"][key] = r.error
     for m in out.values():
         m["aggregate"] = aggregate_runs(m["per_seed"]) if m["per_seed"] else None
         if not m["failed"]:
@@ -289,25 +291,37 @@ def _savefig(fig: Any, path: Path) -> None:
         fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=110, bbox_inches="tight")
 
 
-def plot_per_frame(
-    payloads: Sequence[Mapping[str, Any]], out_dir: Path, threshold_px: float | None
-) -> list[Path]:
-    """Fingertip error, joint error and ESS/N per frame, one line per method (mean over seeds).
+def _pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend.
 
-    A plot with nothing to show (no truth: no error) is not written. Returns the written PNG
-    paths.
+    Imported here, not at the top: the backend must be chosen before pyplot is imported,
+    and only the plots need it (a process that imports this module for its tables should
+    not have its backend changed).
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def plot_per_frame(
+    records: Sequence[RunOutcome], out_dir: Path, threshold_px: float | None
+) -> list[Path]:
+    """Fingertip error, joint error and ESS/N per frame, one line per method (mean over seeds).
+
+    Runs without frames (failed, or read back from a sweep's ``result.json``) are left out.
+    A plot with nothing to show (no truth: no error) is not written. Returns the written PNG
+    paths.
+    """
+    plt = _pyplot()
     series: dict[str, dict[str, list[np.ndarray]]] = defaultdict(lambda: defaultdict(list))
-    for p in payloads:
-        if p.get("status") != "ok" or "arrays" not in p:
+    for r in records:
+        if not isinstance(r, RunRecord) or r.frames is None:
             continue
         for k in ("tip_error", "joint_error", "ess_fraction"):
-            series[p["method"]][k].append(np.asarray(p["arrays"][k], dtype=float))
+            series[r.method][k].append(np.asarray(getattr(r.frames, k), dtype=float))
     written = []
     specs = (
         ("tip_error", "fingertip error (px)", "error_vs_frame.png",
@@ -351,7 +365,7 @@ def plot_per_frame(
 
 def write_run_report(
     out_dir: Path,
-    payloads: Sequence[Mapping[str, Any]],
+    records: Sequence[RunOutcome],
     config_info: Mapping[str, Any],
     plots: bool = True,
     notes: Sequence[str] = (),
@@ -368,8 +382,8 @@ def write_run_report(
     (summary, table)
         The summary written to ``summary.json`` and the Markdown table.
     """
-    summaries = method_summaries(payloads)
-    seq = next((p.get("sequence") for p in payloads if p.get("status") == "ok"), None) or {}
+    summaries = method_summaries(records)
+    seq = next((r.sequence for r in records if isinstance(r, RunRecord)), None) or {}
     outcome = describe_outcomes(summaries, seq)
     ranked = ranked_methods(summaries)
     summary = {**config_info, "sequence": seq, "methods": summaries, "outcome": outcome,
@@ -380,8 +394,8 @@ def write_run_report(
     if smoothing:
         table = f"{table}\nSmoothed estimates (frame t from later frames too):\n\n{smoothing}"
     images = []
-    if plots and any(p.get("status") == "ok" for p in payloads):
-        images = plot_per_frame(payloads, out_dir, seq.get("threshold_px"))
+    if plots and any(r.ok for r in records):
+        images = plot_per_frame(records, out_dir, seq.get("threshold_px"))
     lines = [f"# {config_info.get('experiment', 'experiment')}", ""]
     if config_info.get("description"):
         lines += [str(config_info["description"]).strip(), ""]
@@ -424,11 +438,7 @@ def write_run_report(
 
 def plot_tracked_vs_n(rows: Sequence[Mapping[str, Any]], path: Path) -> Path | None:
     """Tracked fraction (mean over seeds and sequences, with std bars) against N per method."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     by_method: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
         if r.get("status") == "ok" and r.get("tracked_fraction") is not None:
@@ -453,32 +463,32 @@ def plot_tracked_vs_n(rows: Sequence[Mapping[str, Any]], path: Path) -> Path | N
     return path
 
 
-def _sweep_rows(specs: Sequence[Any], payloads: Sequence[Mapping[str, Any]]) -> list[dict]:
+def _sweep_rows(specs: Sequence[Any], records: Sequence[RunOutcome]) -> list[dict]:
     rows = []
-    for s, p in zip(specs, payloads, strict=True):
+    for s, r in zip(specs, records, strict=True):
         row: dict[str, Any] = {"key": s.key, "method": s.method, "seed": s.seed}
         row.update({f"grid.{k}": v for k, v in s.point.items()})
-        row["status"] = p.get("status")
-        summ = p.get("summary") or {}
+        row["status"] = r.status
+        summ = r.summary.to_dict() if isinstance(r, RunRecord) else {}
         row["n_particles"] = summ.get("n_particles", s.config["methods"][0]["n_particles"])
         for k in ("tracked_fraction", "lost_at_frame", "mean_joint_error_deg",
                   "mean_tip_error_px", "fps", "n_frames"):  # fmt: skip
             row[k] = summ.get(k)
-        row["sequence"] = (p.get("sequence") or {}).get("name")
-        row["error"] = p.get("error", "")
+        row["sequence"] = (r.sequence or {}).get("name")
+        row["error"] = r.error if isinstance(r, RunFailure) else ""
         rows.append(row)
     return rows
 
 
 def write_sweep_report(
-    out_dir: Path, specs: Sequence[Any], payloads: Sequence[Mapping[str, Any]], config: Any
+    out_dir: Path, specs: Sequence[Any], records: Sequence[RunOutcome], config: Any
 ) -> dict[str, Any]:
     """Write ``results.csv``, ``summary.json`` and ``report.md`` of a sweep folder.
 
     The table aggregates over seeds (and sequences) per method and N; failed runs are listed
     with their errors.
     """
-    rows = _sweep_rows(specs, payloads)
+    rows = _sweep_rows(specs, records)
     cols: list[str] = []
     for r in rows:
         cols += [k for k in r if k not in cols]
@@ -489,13 +499,12 @@ def write_sweep_report(
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
     atomic_write_text(out_dir / "results.csv", buf.getvalue())
 
-    groups: dict[str, list[dict[str, Any]]] = defaultdict(list)
-    for r, p in zip(rows, payloads, strict=True):
-        groups[f"{r['method']} (N={r['n_particles']})"].append(p)
+    groups: dict[str, list[RunOutcome]] = defaultdict(list)
+    for row, r in zip(rows, records, strict=True):
+        groups[f"{row['method']} (N={row['n_particles']})"].append(r)
     summaries = {}
-    for label, ps in groups.items():
-        s = method_summaries([{**p, "method": label} for p in ps])[label]
-        summaries[label] = s
+    for label, rs in groups.items():
+        summaries[label] = method_summaries([r.replace(method=label) for r in rs])[label]
     failed = [r for r in rows if r["status"] != "ok"]
     summary = {
         "experiment": config.name,

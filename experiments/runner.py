@@ -6,7 +6,8 @@ same frames), builds the method's state space and plug-ins (through the registry
 :meth:`smc.ParticleFilter.run` over the sequence's observations (produced one frame at a
 time, each with its own memo; a per-frame callback records the spread, feeds the smoother
 and reports progress), and measures the estimate against the truth
-(:mod:`experiments.metrics`).
+(:mod:`experiments.metrics`). It returns a :class:`experiments.records.RunRecord` (the
+summary numbers and the per-frame arrays; no CSV text: files are written by the callers).
 
 Seeds: a run's filter seed is derived from the config alone,
 ``SeedSequence([seed, crc32(method name)])``, so the same config gives a bit-identical run in
@@ -18,7 +19,6 @@ from __future__ import annotations
 import time
 import zlib
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,6 @@ from tqdm.auto import tqdm
 import smc
 from experiments.config import ExperimentConfig, MethodConfig
 from experiments.errors import ExperimentError
-from experiments.io import format_csv
 from experiments.metrics import (
     fingertip_error_px,
     fingertips,
@@ -35,12 +34,14 @@ from experiments.metrics import (
     summarise_run,
 )
 from experiments.objects import load_motion_model
+from experiments.records import POSE_LABELS, RunFrames, RunRecord, RunSummary
 from experiments.registry import Registry, default_registry
 from experiments.scene import Scene, cached_scene
-from experiments.smoothing import SmoothedEstimate, make_smoother
+from experiments.smoothing import make_smoother
 from hand.tracking.state_space import StateSpace
 
 __all__ = [
+    "RunRecord",
     "RunResult",
     "run_single",
     "derive_seed",
@@ -55,104 +56,8 @@ def derive_seed(seed: int, method_name: str) -> np.random.SeedSequence:
     return np.random.SeedSequence([int(seed), zlib.crc32(method_name.encode("utf-8"))])
 
 
-@dataclass
-class RunResult:
-    """Per-frame outputs and summary of one run."""
-
-    method: str
-    seed: int
-    state_space: str
-    weighting: str
-    n_particles: int
-    sequence: dict[str, Any]
-    estimate_angles: np.ndarray  # (T, J)
-    estimate_pose: np.ndarray  # (T, P) as the model projects it
-    pose_labels: tuple[str, ...]
-    joint_names: tuple[str, ...]
-    joint_error: np.ndarray  # (T,)
-    tip_error: np.ndarray  # (T,)
-    ess: np.ndarray  # (T,)
-    resampled: np.ndarray  # (T,) bool
-    log_evidence_increments: np.ndarray  # (T,)
-    summary: dict[str, Any]
-    timing: dict[str, float]
-    #: (T, J) the posterior's weighted standard deviation of each joint angle, degrees
-    estimate_std: np.ndarray | None = None
-    #: the smoothed estimate, when the method has a ``smoother`` (None otherwise)
-    smoothed: SmoothedEstimate | None = None
-
-    def trajectory_columns(self) -> dict[str, np.ndarray]:
-        """The estimated joint angles as a trajectory CSV's columns (joint names, degrees).
-
-        The file reads back as ``sequence.source: trajectory`` and with ``handsmc render``.
-        """
-        return {name: self.estimate_angles[:, i] for i, name in enumerate(self.joint_names)}
-
-    def frames_columns(self) -> dict[str, np.ndarray]:
-        """The columns of ``frames.csv``."""
-        cols: dict[str, Any] = {
-            "frame": np.arange(self.tip_error.shape[0]),
-            "joint_error_deg": self.joint_error,
-            "tip_error_px": self.tip_error,
-            "ess": self.ess,
-            "ess_fraction": self.ess / self.n_particles,
-            "resampled": self.resampled,
-            "log_evidence_increment": self.log_evidence_increments,
-        }
-        for i, lab in enumerate(self.pose_labels):
-            cols[f"est_{lab}"] = self.estimate_pose[:, i]
-        for i, name in enumerate(self.joint_names):
-            cols[f"est_{name}"] = self.estimate_angles[:, i]
-        if self.estimate_std is not None:
-            for i, name in enumerate(self.joint_names):
-                cols[f"std_{name}"] = self.estimate_std[:, i]
-        if self.smoothed is not None:
-            sm = self.smoothed
-            cols["smoothed_joint_error_deg"] = sm.joint_error
-            cols["smoothed_tip_error_px"] = sm.tip_error
-            for i, lab in enumerate(self.pose_labels):
-                cols[f"smoothed_{lab}"] = sm.pose[:, i]
-            for i, name in enumerate(self.joint_names):
-                cols[f"smoothed_{name}"] = sm.angles[:, i]
-        return cols
-
-    def smoothed_trajectory_columns(self) -> dict[str, np.ndarray] | None:
-        """The smoothed joint angles as a trajectory CSV's columns (``None`` without)."""
-        if self.smoothed is None:
-            return None
-        return {name: self.smoothed.angles[:, i] for i, name in enumerate(self.joint_names)}
-
-    def to_payload(self) -> dict[str, Any]:
-        """A picklable, JSON-friendly record (``frames_csv`` text and small arrays)."""
-        return {
-            "state_space": self.state_space,
-            "weighting": self.weighting,
-            "n_particles": self.n_particles,
-            "sequence": self.sequence,
-            "summary": self.summary,
-            "log_evidence": float(np.sum(self.log_evidence_increments)),
-            "frames_csv": format_csv(self.frames_columns()),
-            "trajectory_csv": format_csv(self.trajectory_columns()),
-            "arrays": {
-                "tip_error": self.tip_error,
-                "joint_error": self.joint_error,
-                "ess_fraction": self.ess / self.n_particles,
-                "estimate_angles": self.estimate_angles,
-                "estimate_pose": self.estimate_pose,
-            },
-            "timing": self.timing,
-            **(
-                {}
-                if self.smoothed is None
-                else {
-                    "smoothed_trajectory_csv": format_csv(self.smoothed_trajectory_columns()),
-                    "smoothed_arrays": {
-                        "tip_error": self.smoothed.tip_error,
-                        "joint_error": self.smoothed.joint_error,
-                    },
-                }
-            ),
-        }
+#: The former name of :class:`experiments.records.RunRecord`.
+RunResult = RunRecord
 
 
 def build_state_space(
@@ -258,7 +163,7 @@ def run_single(
     registry: Registry | None = None,
     on_frame: Callable[[int, int], None] | None = None,
     scene: Scene | None = None,
-) -> RunResult:
+) -> RunRecord:
     """Run the single method and seed of ``config``.
 
     Parameters
@@ -279,7 +184,9 @@ def run_single(
 
     Returns
     -------
-    RunResult
+    RunRecord
+        With the per-frame arrays (``frames``); ``key`` and ``point`` are left empty (the
+        sweep sets them).
     """
     if len(config.methods) != 1 or len(config.seeds) != 1:
         raise ExperimentError(
@@ -342,27 +249,34 @@ def run_single(
     summary["evals_per_frame"] = float(evals[1:].mean()) if T > 1 else float(evals[0])
     if smoothed is not None:
         summary.update(smoothed.summary())
-    return RunResult(
+    frames = RunFrames(
+        joint_names=tuple(model.joint_names),
+        pose_labels=POSE_LABELS[: est_pose.shape[1]],
+        estimate_angles=est_angles,
+        estimate_pose=est_pose,
+        joint_error=joint_err,
+        tip_error=tip_err,
+        ess=res.ess,
+        ess_fraction=res.ess / method.n_particles,
+        resampled=res.resampled,
+        log_evidence_increments=res.log_evidence_increments,
+        estimate_std=spread,
+        smoothed=smoothed,
+    )
+    timing = {"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0}
+    if smoothed is not None:
+        timing["smoother_s"] = smoothed.seconds
+    return RunRecord(
         method=method.name,
         seed=seed,
         state_space=method.state_space,
         weighting=method.weighting,
         n_particles=method.n_particles,
         sequence=seq_info,
-        estimate_angles=est_angles,
-        estimate_pose=est_pose,
-        pose_labels=("tx", "ty", "rotation", "scale")[: est_pose.shape[1]],
-        joint_names=tuple(model.joint_names),
-        joint_error=joint_err,
-        tip_error=tip_err,
-        ess=res.ess,
-        resampled=res.resampled,
-        log_evidence_increments=res.log_evidence_increments,
-        summary=summary,
-        timing={"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0,
-                **({"smoother_s": smoothed.seconds} if smoothed is not None else {})},
-        estimate_std=spread,
-        smoothed=smoothed,
+        summary=RunSummary.from_dict(summary),
+        frames=frames,
+        log_evidence=frames.log_evidence,
+        timing=timing,
     )
 
 

@@ -33,20 +33,26 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import multiprocessing
+import threading
 import time
 import traceback
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as futures_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+from threadpoolctl import threadpool_limits
+from tqdm.auto import tqdm
 
 from experiments import runner
 from experiments.config import ExperimentConfig
 from experiments.errors import ConfigError
-from experiments.io import atomic_write_text, read_json, write_json
+from experiments.io import atomic_write_text, format_csv, read_json, write_json
 from experiments.loading import (
     _parse_value,
     config_from_dict,
@@ -54,7 +60,9 @@ from experiments.loading import (
     dump_config,
     select_methods,
 )
+from experiments.records import RunFailure, RunOutcome, RunRecord, RunSummary
 from experiments.registry import Registry
+from experiments.report import write_sweep_report
 
 __all__ = [
     "RunSpec",
@@ -65,6 +73,7 @@ __all__ = [
     "run_specs",
     "run_sweep",
     "load_finished",
+    "write_run",
     "single_blas_thread",
     "EXECUTORS",
 ]
@@ -105,17 +114,28 @@ class RunSpec:
 
 @dataclass
 class SweepResult:
-    """What a sweep did: every run's payload, and which were skipped as already finished."""
+    """What a sweep did: every run's record, and which were skipped as already finished.
+
+    Attributes
+    ----------
+    out_dir
+        The sweep folder.
+    records
+        Every run's record, in the order of :func:`expand_runs` (the runs finished earlier
+        are read back from their ``result.json``: no ``frames``).
+    skipped, ran
+        The keys of the runs found finished, and of those run now.
+    """
 
     out_dir: Path
-    payloads: list[dict[str, Any]]
+    records: list[RunOutcome]
     skipped: list[str]
     ran: list[str]
 
     @property
-    def failed(self) -> list[dict[str, Any]]:
-        """Payloads of the runs that raised."""
-        return [p for p in self.payloads if p.get("status") != "ok"]
+    def failed(self) -> list[RunFailure]:
+        """The runs that raised."""
+        return [r for r in self.records if isinstance(r, RunFailure)]
 
 
 def parse_grid(items: Iterable[str]) -> dict[str, list[Any]]:
@@ -208,28 +228,20 @@ def expand_runs(
 
 
 def single_blas_thread() -> contextlib.AbstractContextManager:
-    """A context limiting the BLAS/OpenMP thread pools to one thread (threadpoolctl).
-
-    Without ``threadpoolctl`` installed this does nothing.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - a declared dependency
-        return contextlib.nullcontext()
+    """A context limiting the BLAS/OpenMP thread pools to one thread (threadpoolctl)."""
     return threadpool_limits(limits=1)
 
 
-def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dict[str, Any]:
-    """Run one spec and return its payload; never raises for a failing run.
+def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> RunOutcome:
+    """Run one spec and return its record; never raises for a failing run.
 
-    The payload holds ``status`` (``"ok"`` or ``"failed"``), the spec's fields, and either
-    ``summary``, ``frames_csv`` (text), ``arrays`` and ``timing``, or ``error`` and
-    ``traceback``. Nothing is written here: the caller writes (possibly on another machine).
-    ``progress`` shows a bar in this process; ``queue`` (a multiprocessing queue) instead
-    receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars. The run
-    executes with one BLAS thread (:func:`single_blas_thread`), in every executor.
+    A finished run gives a :class:`experiments.records.RunRecord` (with its frames and the
+    spec's key and grid point), a run that raised a :class:`experiments.records.RunFailure`.
+    Nothing is written here: the caller writes (possibly on another machine; the records
+    pickle). ``progress`` shows a bar in this process; ``queue`` (a multiprocessing queue)
+    instead receives ``(key, label, frames_done, n_frames)`` messages for the parent's bars.
+    The run executes with one BLAS thread (:func:`single_blas_thread`), in every executor.
     """
-    head = {"key": spec.key, "method": spec.method, "seed": spec.seed, "point": spec.point}
     t0 = time.perf_counter()
     on_frame = None
     if queue is not None:
@@ -245,22 +257,54 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> dic
             label = spec.label() if progress else None
             result = runner.run_single(cfg, progress=label, on_frame=on_frame)
     except Exception as exc:  # recorded, the sweep goes on
-        return {
-            **head,
-            "status": "failed",
-            "error": f"{type(exc).__name__}: {exc}",
-            "traceback": traceback.format_exc(),
-            "timing": {"wall_s": time.perf_counter() - t0},
-        }
-    return {**head, "status": "ok", **result.to_payload()}
+        return RunFailure(
+            method=spec.method,
+            seed=spec.seed,
+            error=f"{type(exc).__name__}: {exc}",
+            traceback=traceback.format_exc(),
+            timing={"wall_s": time.perf_counter() - t0},
+            key=spec.key,
+            point=spec.point,
+        )
+    return result.replace(key=spec.key, point=spec.point)
 
 
 def _run_dir(out_dir: Path, key: str) -> Path:
     return out_dir / "runs" / key
 
 
-def load_finished(out_dir: str | Path) -> dict[str, dict[str, Any]]:
-    """Payload summaries (result.json) of the finished runs in a sweep folder, by key.
+def _record_from_json(data: Any, path: Path) -> RunRecord:
+    """The record of a ``result.json`` (no frames).
+
+    Raises
+    ------
+    ValueError
+        When it is not a finished run's record.
+    """
+    if not isinstance(data, dict) or data.get("status") != "ok":
+        raise ValueError(f"{path}: not a finished run's record")
+    if not isinstance(data.get("summary"), dict):
+        raise ValueError(f"{path}: no summary")
+    try:
+        return RunRecord(
+            method=str(data["method"]),
+            seed=int(data["seed"]),
+            state_space=data.get("state_space"),
+            weighting=data.get("weighting"),
+            n_particles=int(data["n_particles"]),
+            sequence=dict(data.get("sequence") or {}),
+            summary=RunSummary.from_dict(data["summary"]),
+            log_evidence=data.get("log_evidence"),
+            timing=dict(data.get("timing") or {}),
+            key=str(data.get("key", path.parent.name)),
+            point=dict(data.get("point") or {}),
+        )
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{path}: not a finished run's record ({err})") from None
+
+
+def load_finished(out_dir: str | Path) -> dict[str, RunRecord]:
+    """The finished runs (their result.json, without frames) in a sweep folder, by key.
 
     A ``result.json`` that is not valid JSON, or not a finished run's record, is left out
     with a warning naming it (the sweep runs that run again and overwrites it).
@@ -270,11 +314,7 @@ def load_finished(out_dir: str | Path) -> dict[str, dict[str, Any]]:
     if runs.is_dir():
         for p in sorted(runs.glob("*/result.json")):
             try:
-                record = read_json(p)
-                if not isinstance(record, dict) or record.get("status") != "ok":
-                    raise ValueError(f"{p}: not a finished run's record")
-                if not isinstance(record.get("summary"), dict):
-                    raise ValueError(f"{p}: no summary")
+                record = _record_from_json(read_json(p), p)
             except (OSError, UnicodeDecodeError, ValueError) as err:
                 warnings.warn(f"sweep: {err}; running that run again", stacklevel=2)
                 continue
@@ -282,30 +322,70 @@ def load_finished(out_dir: str | Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def write_run(out_dir: Path, spec: RunSpec, payload: Mapping[str, Any]) -> None:
-    """Write one run's files atomically; result.json (or error.json) last."""
+def _result_json(record: RunRecord) -> dict[str, Any]:
+    """The content of a finished run's ``result.json``."""
+    doc: dict[str, Any] = {
+        "key": record.key,
+        "method": record.method,
+        "seed": record.seed,
+        "point": record.point,
+        "status": record.status,
+        "state_space": record.state_space,
+        "weighting": record.weighting,
+        "n_particles": record.n_particles,
+        "sequence": record.sequence,
+        "summary": record.summary.to_dict(),
+        "log_evidence": record.log_evidence,
+        "timing": record.timing,
+    }
+    smoothed = record.frames.smoothed if record.frames is not None else None
+    if smoothed is not None:  # kept as the files have always had them
+        doc["smoothed_trajectory_csv"] = format_csv(record.frames.smoothed_trajectory_columns())
+        doc["smoothed_arrays"] = {"tip_error": smoothed.tip_error,
+                                  "joint_error": smoothed.joint_error}  # fmt: skip
+    return doc
+
+
+def _error_json(failure: RunFailure) -> dict[str, Any]:
+    """The content of a failed run's ``error.json``."""
+    return {
+        "key": failure.key,
+        "method": failure.method,
+        "seed": failure.seed,
+        "point": failure.point,
+        "status": failure.status,
+        "error": failure.error,
+        "traceback": failure.traceback,
+        "timing": failure.timing,
+    }
+
+
+def write_run(out_dir: Path, spec: RunSpec, outcome: RunOutcome) -> None:
+    """Write one run's files atomically; result.json (or error.json) last.
+
+    Raises
+    ------
+    ValueError
+        For a finished run's record without frames (one read back from disk).
+    """
     d = _run_dir(out_dir, spec.key)
     atomic_write_text(
         d / "config.yaml", dump_config(config_from_dict(spec.config, f"run {spec.key}"))
     )
-    if payload.get("status") == "ok":
-        atomic_write_text(d / "frames.csv", payload["frames_csv"])
-        if "trajectory_csv" in payload:
-            atomic_write_text(d / "trajectory.csv", payload["trajectory_csv"])
-        record = {
-            k: v for k, v in payload.items() if k not in ("frames_csv", "trajectory_csv", "arrays")
-        }
-        write_json(d / "result.json", record)
-        if (d / "error.json").exists():
-            (d / "error.json").unlink()
-    else:
-        write_json(d / "error.json", dict(payload))
+    if isinstance(outcome, RunFailure):
+        write_json(d / "error.json", _error_json(outcome))
+        return
+    if outcome.frames is None:
+        raise ValueError(f"run {spec.key}: a record without frames cannot be written")
+    atomic_write_text(d / "frames.csv", format_csv(outcome.frames.frames_columns()))
+    atomic_write_text(d / "trajectory.csv", format_csv(outcome.frames.trajectory_columns()))
+    write_json(d / "result.json", _result_json(outcome))
+    if (d / "error.json").exists():
+        (d / "error.json").unlink()
 
 
 def _bars_from_queue(queue: Any) -> None:
     """Parent-side progress bars (one per run) fed by the workers' messages."""
-    from tqdm.auto import tqdm
-
     bars: dict[str, Any] = {}
     while True:
         msg = queue.get()
@@ -324,15 +404,11 @@ def _bars_from_queue(queue: Any) -> None:
 
 def _iter_local(
     specs: list[RunSpec], workers: int, progress: bool
-) -> Iterable[tuple[RunSpec, dict[str, Any]]]:
+) -> Iterable[tuple[RunSpec, RunOutcome]]:
     if workers <= 1:
         for s in specs:
             yield s, execute_run(s, progress=progress)
         return
-    import multiprocessing
-    import threading
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     manager = queue = thread = None
     if progress:
         manager = multiprocessing.Manager()
@@ -344,7 +420,7 @@ def _iter_local(
     try:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futs = {pool.submit(execute_run, s, False, queue): s for s in order}
-            for f in as_completed(futs):
+            for f in futures_completed(futs):
                 yield futs[f], f.result()
     finally:
         if queue is not None:
@@ -355,7 +431,8 @@ def _iter_local(
 
 def _iter_dask(
     specs: list[RunSpec], workers: int, address: str | None, processes: bool
-) -> Iterable[tuple[RunSpec, dict[str, Any]]]:
+) -> Iterable[tuple[RunSpec, RunOutcome]]:
+    # imported here: distributed is slow to import and only the Dask executor needs it
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -387,9 +464,9 @@ def run_specs(
     address: str | None = None,
     progress: bool = False,
     dask_processes: bool = True,
-    on_result: Callable[[RunSpec, dict[str, Any]], None] | None = None,
-) -> list[dict[str, Any]]:
-    """Execute ``specs`` and return their payloads in the order of ``specs``.
+    on_result: Callable[[RunSpec, RunOutcome], None] | None = None,
+) -> list[RunOutcome]:
+    """Execute ``specs`` and return their records in the order of ``specs``.
 
     Parameters
     ----------
@@ -420,15 +497,13 @@ def run_specs(
         it = _iter_local(specs, workers, progress)
     bar = None
     if progress and executor == "dask" and specs:
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=len(specs), desc="runs", unit="run")
-    results: dict[str, dict[str, Any]] = {}
+    results: dict[str, RunOutcome] = {}
     try:
-        for spec, payload in it:
-            results[spec.key] = payload
+        for spec, outcome in it:
+            results[spec.key] = outcome
             if on_result is not None:
-                on_result(spec, payload)
+                on_result(spec, outcome)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix_str(spec.label()[:40])
@@ -455,7 +530,7 @@ def run_sweep(
     Returns
     -------
     SweepResult
-        Payloads of all runs (finished earlier ones read back from disk, without arrays).
+        Records of all runs (finished earlier ones read back from disk, without frames).
     """
     out = Path(out_dir)
     specs = expand_runs(config, grid, registry)
@@ -471,13 +546,11 @@ def run_sweep(
     todo = [s for s in specs if s.key not in finished]
     skipped = [s.key for s in specs if s.key in finished]
 
-    def write(spec: RunSpec, payload: dict[str, Any]) -> None:
-        write_run(out, spec, payload)
+    def write(spec: RunSpec, outcome: RunOutcome) -> None:
+        write_run(out, spec, outcome)
 
     fresh = run_specs(todo, executor, workers, address, progress, dask_processes, write)
-    by_key = {p["key"]: p for p in fresh}
-    payloads = [by_key.get(s.key) or finished[s.key] for s in specs]
-    from experiments.report import write_sweep_report
-
-    write_sweep_report(out, specs, payloads, config)
-    return SweepResult(out, payloads, skipped, [s.key for s in todo])
+    by_key = {r.key: r for r in fresh}
+    records = [by_key.get(s.key) or finished[s.key] for s in specs]
+    write_sweep_report(out, specs, records, config)
+    return SweepResult(out, records, skipped, [s.key for s in todo])

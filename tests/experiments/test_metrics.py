@@ -12,6 +12,7 @@ from experiments.metrics import (
     summarise_run,
     tracked_fraction,
 )
+from experiments.records import RunRecord, RunSummary
 
 
 def test_joint_error_is_rms_over_joints():
@@ -79,11 +80,11 @@ def test_summary_and_aggregate():
     assert aggregate_runs([never])["lost_at_frame"] is None
 
 
-def _payload(seq: str, seed: int, tracked: float) -> dict:
-    summary = {"tracked_fraction": tracked, "lost_at_frame": None, "mean_joint_error_deg": 1.0,
-               "mean_tip_error_px": 2.0, "fps": 10.0, "n_particles": 10, "n_frames": 20}
-    return {"method": "m", "seed": seed, "status": "ok", "sequence": {"name": seq},
-            "summary": summary}
+def _payload(seq: str, seed: int, tracked: float) -> RunRecord:
+    summary = RunSummary(tracked_fraction=tracked, lost_at_frame=None, mean_joint_error_deg=1.0,
+                         mean_tip_error_px=2.0, fps=10.0, n_particles=10, n_frames=20)
+    return RunRecord(method="m", seed=seed, state_space="joint", weighting="standard",
+                     n_particles=10, sequence={"name": seq}, summary=summary)
 
 
 def test_method_summaries_keep_runs_of_different_sequences_apart():

@@ -82,8 +82,9 @@ def test_fixed_lag_and_a_prior_that_cannot_be_smoothed(runs):
                                         "methods[0].smoother.n_trajectories=8"])  # fmt: skip
     one = expand_runs(cfg)[0].config
     res = run_single(ExperimentConfig.model_validate(one))
-    assert res.smoothed is not None and res.smoothed.description == "fixed lag L = 1, M = 8"
-    assert res.smoothed.angles.shape == res.estimate_angles.shape
+    smoothed = res.frames.smoothed
+    assert smoothed is not None and smoothed.description == "fixed lag L = 1, M = 8"
+    assert smoothed.angles.shape == res.frames.estimate_angles.shape
     bad = load_config(d / "tiny.yaml", [*QUIET, "methods[0].prior=random_search",
                                         "methods[0].smoother.n_trajectories=8"])  # fmt: skip
     with pytest.raises(ExperimentError, match="method 'cond': smoother: prior 'random_search'"):

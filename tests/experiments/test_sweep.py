@@ -64,14 +64,14 @@ def test_failing_run_is_recorded_and_others_continue(tiny_dir):
         cfg, out, {"sequence.path": [str(tiny_dir / "motion.csv"), str(bad)], "method": ["man"]},
         progress=False,
     )  # fmt: skip
-    assert len(res.payloads) == 4 and len(res.failed) == 2
-    for p in res.failed:
-        err = read_json(out / "runs" / p["key"] / "error.json")
+    assert len(res.records) == 4 and len(res.failed) == 2
+    for f in res.failed:
+        err = read_json(out / "runs" / f.key / "error.json")
         assert "bad.csv" in err["error"] and "SequenceError" in err["error"]
-        assert "Traceback" in err["traceback"]
-        assert not (out / "runs" / p["key"] / "result.json").exists()
-    ok = [p for p in res.payloads if p["status"] == "ok"]
-    assert len(ok) == 2 and all((out / "runs" / p["key"] / "result.json").exists() for p in ok)
+        assert err["error"] == f.error and "Traceback" in err["traceback"]
+        assert not (out / "runs" / f.key / "result.json").exists()
+    ok = [r for r in res.records if r.ok]
+    assert len(ok) == 2 and all((out / "runs" / r.key / "result.json").exists() for r in ok)
     report = (out / "report.md").read_text()
     assert "2 failed" in report and "bad.csv" in report
     assert (out / "results.csv").read_text().count("\n") == 5
@@ -104,7 +104,7 @@ def test_interrupted_sweep_resumes_without_redoing_finished_runs(tiny_dir, monke
     res = run_sweep(cfg, out, grid, progress=False)
     assert sorted(res.skipped) == sorted(calls)
     assert len(redo) == 2 and not set(redo) & set(calls)
-    assert len(res.payloads) == 4 and not res.failed
+    assert len(res.records) == 4 and not res.failed
     # a third call does nothing at all
     res = run_sweep(cfg, out, grid, progress=False)
     assert res.ran == [] and len(res.skipped) == 4

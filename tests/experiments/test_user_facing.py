@@ -10,7 +10,7 @@ from experiments import sweep as sweep_mod
 from experiments.cli import main
 from experiments.config import SequenceConfig
 from experiments.errors import SequenceError
-from experiments.io import parse_csv, read_json
+from experiments.io import format_csv, parse_csv, read_json
 from experiments.loading import load_config
 from experiments.metrics import (
     is_degenerate,
@@ -18,6 +18,7 @@ from experiments.metrics import (
     recovered_frames,
     summarise_run,
 )
+from experiments.records import RunFailure, RunFrames, RunRecord, RunSummary
 from experiments.report import describe_outcomes, format_table, plot_per_frame, rank_methods
 from experiments.sequences import check_sequence, load_sequence, read_trajectory
 from hand.model.joints import JOINT_NAMES
@@ -96,13 +97,22 @@ def test_outcome_sentences_name_loss_frames_recovery_and_degeneracy():
 
 def test_no_empty_plot_without_truth(tmp_path):
     nan = np.full(6, np.nan)
-    payload = {
-        "method": "m",
-        "seed": 0,
-        "status": "ok",
-        "arrays": {"tip_error": nan, "joint_error": nan, "ess_fraction": np.ones(6)},
-    }
-    written = plot_per_frame([payload], tmp_path, 10.0)
+    frames = RunFrames(
+        joint_names=("a",), pose_labels=("tx",), estimate_angles=np.zeros((6, 1)),
+        estimate_pose=np.zeros((6, 1)), joint_error=nan, tip_error=nan, ess=np.full(6, 4.0),
+        ess_fraction=np.ones(6), resampled=np.zeros(6, bool), log_evidence_increments=nan,
+    )  # fmt: skip
+    record = RunRecord(
+        method="m",
+        seed=0,
+        state_space="joint",
+        weighting="standard",
+        n_particles=4,
+        sequence={},
+        summary=RunSummary(4, 6),
+        frames=frames,
+    )
+    written = plot_per_frame([record], tmp_path, 10.0)
     assert [p.name for p in written] == ["ess_per_frame.png"]
 
 
@@ -292,8 +302,9 @@ def test_every_run_executes_with_one_blas_thread(tiny_dir, monkeypatch):
     )  # fmt: skip
     cfg = load_config(tiny_dir / "tiny.yaml", ["output.plots=false"])
     spec = sweep_mod.expand_runs(cfg)[0]
-    payload = sweep_mod.execute_run(spec)
-    assert payload["status"] == "failed" and "stop" in payload["error"]
+    failure = sweep_mod.execute_run(spec)
+    assert isinstance(failure, RunFailure) and not failure.ok and "stop" in failure.error
+    assert failure.key == spec.key and failure.method == spec.method
     assert seen and seen[0] and all(n == 1 for n in seen[0])
 
 
@@ -322,6 +333,10 @@ def test_a_run_does_not_depend_on_the_runs_its_process_ran_before(tiny_dir):
     cfg = load_config(tiny_dir / "tiny.yaml", ["output.plots=false", "output.animation=false"])
     small = sweep_mod.expand_runs(cfg, {"method": ["cond"], "n_particles": [8]})[0]
     big = sweep_mod.expand_runs(cfg, {"method": ["man"], "n_particles": [400]})[0]
-    first = sweep_mod.execute_run(small)["frames_csv"]
+
+    def frames_csv(spec):
+        return format_csv(sweep_mod.execute_run(spec).frames.frames_columns())
+
+    first = frames_csv(small)
     sweep_mod.execute_run(big)  # many queries per frame: the full response array is built
-    assert sweep_mod.execute_run(small)["frames_csv"] == first
+    assert frames_csv(small) == first
