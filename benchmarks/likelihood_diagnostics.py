@@ -92,7 +92,7 @@ def diagnose(
         scene = cached_scene(cfg)
         seq, model, hand_length = scene.sequence, scene.model, scene.hand_length
         space = StateSpace.joint_space(model.joint_names)
-        run = run_single(select_methods(cfg, ["manifold_is"]))
+        run = run_single(select_methods(cfg, ["manifold_is"])).frames
         threshold = cfg.metrics.lost_fraction * hand_length
         liks = {
             s: CombinedLikelihood([(EdgeLikelihood(model, space, **e), 1.0),
