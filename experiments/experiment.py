@@ -6,6 +6,7 @@ Layout of the output folder::
                                reproduces every frames.csv bit for bit)
     DIR/<method>/frames.csv    per-frame metrics and estimate, all seeds stacked
     DIR/<method>/trajectory_seed<S>.csv   the estimated joint angles (a trajectory CSV)
+    DIR/<method>/keypoints_2d.csv   the estimate's 21 keypoints per seed and frame (the hand)
     DIR/<method>/error_seed<S>.txt   the traceback of a run that failed
     DIR/summary.json           per method: the metrics per seed and aggregated
     DIR/report.md              the table, the plots, the animations
@@ -36,10 +37,12 @@ from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
 from experiments.io import atomic_write_text, format_csv, parse_csv, read_json
 from experiments.loading import config_hash, dump_config, load_config
+from experiments.real_frames import uses_keypoints
 from experiments.records import RunFailure, RunFrames, RunOutcome, RunRecord, RunSummary
 from experiments.report import method_summaries, ranked_methods, write_run_report
-from experiments.scene import cached_scene
+from experiments.scene import Scene, cached_scene
 from experiments.sweep import expand_runs, run_specs
+from hand.model.detector import MISSING_DETECTOR, detector_available
 
 __all__ = [
     "ExperimentResult",
@@ -57,6 +60,7 @@ OUT_MODES: tuple[str, ...] = ("new", "overwrite", "resume")
 _TOP_FILES = ("config.yaml", "summary.json", "report.md", "*.png", "overlay_*.gif")
 _METHOD_FILES = (
     "frames.csv",
+    "keypoints_2d.csv",
     "trajectory_seed*.csv",
     "smoothed_trajectory_seed*.csv",
     "error_seed*.txt",
@@ -245,17 +249,46 @@ def _write_method_files(folder: Path, records: Sequence[RunOutcome]) -> None:
     ok = [r for r in records if isinstance(r, RunRecord) and r.frames is not None]
     if ok:
         atomic_write_text(folder / "frames.csv", stack_frames(ok))
-    for r in ok:
+    kp_runs: list[dict[str, np.ndarray]] = []
+    for r in sorted(ok, key=lambda r: r.seed):
         frames = r.frames
         atomic_write_text(folder / f"trajectory_seed{r.seed}.csv",
                           format_csv(frames.trajectory_columns()))  # fmt: skip
+        keypoints = frames.keypoints_columns(r.seed)
+        if keypoints is not None:
+            kp_runs.append(keypoints)
         smoothed = frames.smoothed_trajectory_columns()  # methods[i].smoother
         if smoothed is not None:
             atomic_write_text(folder / f"smoothed_trajectory_seed{r.seed}.csv",
                               format_csv(smoothed))  # fmt: skip
+    if kp_runs:  # the estimate's 21 keypoints, all seeds stacked (hand.model.keypoints)
+        stacked = {k: np.concatenate([cols[k] for cols in kp_runs]) for k in kp_runs[0]}
+        atomic_write_text(folder / "keypoints_2d.csv", format_csv(stacked))
     for r in records:
         if isinstance(r, RunFailure):
             atomic_write_text(folder / f"error_seed{r.seed}.txt", r.traceback)
+
+
+def _without_missing_detector(
+    config: ExperimentConfig, scene: Scene
+) -> tuple[ExperimentConfig, list[str]]:
+    """The config without the methods that need a detector the sequence could not run."""
+    if scene.sequence.detected_keypoints is not None:
+        return config, []
+    skip = [m.name for m in config.methods if uses_keypoints(m)]
+    if not skip:
+        return config, []
+    why = (
+        MISSING_DETECTOR
+        if config.sequence.detector is not None and not detector_available()
+        else "the sequence has no sequence.detector"
+    )
+    if len(skip) == len(config.methods):
+        raise ExperimentError(f"every method needs detected keypoints, but {why}")
+    kept = [m for m in config.methods if m.name not in skip]
+    return config.model_copy(update={"methods": kept}), [
+        f"method {name} skipped: it uses detected keypoints, but {why}" for name in skip
+    ]
 
 
 def run_experiment(
@@ -301,9 +334,11 @@ def run_experiment(
     # fails here, once, with the reader's message (the forked pool workers inherit it, and
     # the overlay animations need it in this process anyway)
     scene = cached_scene(config)
+    resolved = config
+    config, skipped = _without_missing_detector(config, scene)
     finished = _finished_records(out, config) if mode == "resume" else {}
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "config.yaml", dump_config(config))
+    atomic_write_text(out / "config.yaml", dump_config(resolved))
     specs = expand_runs(config)
     todo = [s for s in specs if (s.method, s.seed) not in finished]
     fresh = run_specs(todo, executor=executor, workers=workers, progress=progress)
@@ -312,8 +347,8 @@ def run_experiment(
     records = [by_run[(s.method, s.seed)] for s in specs]
     for m in config.methods:
         _write_method_files(out / m.name, [r for r in records if r.method == m.name])
-    notes = [f"{r.method} seed {r.seed} failed: {r.error}"
-             for r in records if isinstance(r, RunFailure)]  # fmt: skip
+    notes = skipped + [f"{r.method} seed {r.seed} failed: {r.error}"
+                       for r in records if isinstance(r, RunFailure)]  # fmt: skip
     info = {
         "experiment": config.name,
         "description": config.description,

@@ -55,6 +55,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "keypoint_errors_px",
+    "jitter_px",
     "joint_angle_error_deg",
     "fingertip_error_px",
     "fingertips",
@@ -138,6 +140,59 @@ def fingertip_error_px(estimate_tips: np.ndarray, truth_tips: np.ndarray) -> np.
             f"tips must both be (T, F, 2) with equal shapes, got {e.shape} and {t.shape}"
         )
     return np.linalg.norm(e - t, axis=-1).mean(axis=1)
+
+
+def keypoint_errors_px(
+    estimate: np.ndarray, truth: np.ndarray, tips: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame mean keypoint error and mean fingertip error against 2-D keypoint truth.
+
+    Points (and frames) the truth does not give (NaN) are left out: a frame without any
+    truth is NaN in both.
+
+    Parameters
+    ----------
+    estimate, truth
+        ``(T, K, 2)`` keypoints (pixels).
+    tips
+        The indices of the fingertips among the K keypoints.
+
+    Returns
+    -------
+    keypoint_error, tip_error : numpy.ndarray
+        ``(T,)`` each.
+
+    Examples
+    --------
+    >>> est = np.zeros((1, 3, 2)); truth = np.array([[[3.0, 4.0], [0.0, 1.0], [np.nan, 0]]])
+    >>> keypoint_errors_px(est, truth, (1, 2))
+    (array([3.]), array([1.]))
+    """
+    e = np.asarray(estimate, dtype=float)
+    t = np.asarray(truth, dtype=float)
+    if e.ndim != 3 or e.shape[-1] != 2 or e.shape != t.shape:
+        raise ValueError(
+            f"keypoints must both be (T, K, 2) with equal shapes, got {e.shape} and {t.shape}"
+        )
+    dist = np.linalg.norm(e - t, axis=-1)  # NaN where the truth is missing
+    given = np.isfinite(dist)
+    with np.errstate(invalid="ignore"):
+        every = np.where(given.any(axis=1), np.nansum(dist, axis=1) / given.sum(axis=1), np.nan)
+        d_tip, g_tip = dist[:, list(tips)], given[:, list(tips)]
+        tip = np.where(g_tip.any(axis=1), np.nansum(d_tip, axis=1) / g_tip.sum(axis=1), np.nan)
+    return every, tip
+
+
+def jitter_px(keypoints: np.ndarray, truth: np.ndarray) -> float | None:
+    """Mean frame-to-frame change of the keypoint error vector, pixels (``None``: too few).
+
+    ``|(e_t - g_t) - (e_{t-1} - g_{t-1})|`` averaged over keypoints and consecutive frames
+    where both are given: how much the estimate shakes about the truth, whatever its bias.
+    """
+    err = np.asarray(keypoints, dtype=float) - np.asarray(truth, dtype=float)
+    step = np.linalg.norm(np.diff(err, axis=0), axis=-1)
+    step = step[np.isfinite(step)]
+    return float(step.mean()) if step.size else None
 
 
 def fingertips(model: Any, joint_angles: np.ndarray, pose: np.ndarray) -> np.ndarray:

@@ -36,7 +36,8 @@ def build_object(obj: ObjectConfig) -> tuple[ArticulatedSpec, ArticulatedModel, 
         For a spec without end effectors (the metrics need them).
     """
     if obj.kind == "hand":
-        spec = cardboard_hand(hand_length=obj.hand_length, hand_breadth=obj.hand_breadth)
+        side = "right" if obj.handedness == "auto" else obj.handedness
+        spec = cardboard_hand(obj.hand_length, obj.hand_breadth, handedness=side)
         return spec, ArticulatedModel(spec), float(obj.hand_length)
     spec = load_spec(resolve_package_path(str(obj.path)))
     model = ArticulatedModel(spec)

@@ -40,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field
 import smc
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
+from hand.tracking.keypoint_terms import KeypointImportance, KeypointLikelihood
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import branch_partitions
 from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
@@ -462,6 +463,14 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
             description="weight of the natural-motion model as a soft prior over joint "
             "angles (hand.tracking.natural_prior; 0: off)",
         )
+        keypoints: float = Field(
+            0.0,
+            ge=0,
+            description="weight of the detected-keypoint term (hand.tracking.keypoint_terms."
+            "KeypointLikelihood; 0: off; needs sequence.detector)",
+        )
+        keypoint_sigma_px: float = Field(8.0, gt=0, description="keypoint error scale, pixels")
+        keypoint_dof: float = Field(4.0, gt=0, description="t degrees of freedom")
 
     def edge_silhouette(
         model: Any,
@@ -473,8 +482,12 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
         silhouette_weight: float,
         temperature: float,
         natural_prior: float,
+        keypoints: float,
+        keypoint_sigma_px: float,
+        keypoint_dof: float,
     ) -> Any:
-        """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space)."""
+        """The paper's p(Z|X) = p_a prod_k p_k: edge and silhouette terms, weighted (log space);
+        with ``keypoints > 0`` fused with a detector's keypoints (smc.ProductLikelihood)."""
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())
         s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
@@ -488,11 +501,38 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
             prior = NaturalPosePrior(
                 state_space, *ppca_covariance(motion_model), natural_prior, groups
             )
-        return CombinedLikelihood(
+        image = CombinedLikelihood(
             [(e, edge_weight), (s, silhouette_weight)], temperature=temperature, prior=prior
         )
+        if keypoints <= 0:
+            return image
+        term = KeypointLikelihood(model, state_space, sigma_px=keypoint_sigma_px, dof=keypoint_dof)
+        return smc.ProductLikelihood([(image, 1.0), (term, keypoints)])
 
     return edge_silhouette, EdgeSilhouetteParams
+
+
+def _keypoint_driven(
+    model: Any,
+    state_space: Any,
+    initial_state: Any,
+    fraction: float = 0.3,
+    sigma_deg: float = 6.0,
+    sigma_translation_px: float = 4.0,
+    sigma_rotation_rad: float = 0.05,
+    sigma_log_scale: float = 0.03,
+    max_rms_px: float = 25.0,
+) -> Any:
+    """ICONDENSATION with a keypoint detector: a ``fraction`` of the particles around the
+    state fitted to the frame's detected keypoints, the rest from the dynamics, weighted by
+    the exact mixture (:class:`smc.ObservationDrivenProposal`,
+    :class:`hand.tracking.keypoint_terms.KeypointImportance`; needs ``pose: similarity``)."""
+    importance = KeypointImportance(
+        model, state_space, initial_state, sigma_deg=sigma_deg,
+        sigma_translation_px=sigma_translation_px, sigma_rotation_rad=sigma_rotation_rad,
+        sigma_log_scale=sigma_log_scale, max_rms_px=max_rms_px,
+    )  # fmt: skip
+    return smc.ObservationDrivenProposal(importance, fraction)
 
 
 def _joint_twin(state_space: Any) -> Any:
@@ -522,6 +562,7 @@ def register_builtins(registry: Any) -> None:
     add("proposal", "bootstrap", _bootstrap)
     add("proposal", "manifold", _manifold)
     add("proposal", "random_search", _random_search_proposal)
+    add("proposal", "keypoint_driven", _keypoint_driven)
 
     add("likelihood", "edge", EdgeLikelihood)
     add("likelihood", "silhouette", SilhouetteLikelihood)

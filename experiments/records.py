@@ -23,6 +23,7 @@ from typing import Any, TypeAlias
 import numpy as np
 
 from experiments.smoothing import SmoothedEstimate
+from hand.model.keypoints import KEYPOINT_NAMES
 
 __all__ = [
     "RunSummary",
@@ -164,6 +165,13 @@ class RunFrames:
         ``(T, J)`` the posterior's weighted standard deviation of each joint angle, degrees.
     smoothed
         The smoothed estimate, for a method with a ``smoother``.
+    keypoints
+        ``(T, 21, 2)`` the estimate's keypoints (:data:`hand.model.keypoints.KEYPOINT_NAMES`)
+        for the cardboard hand, else ``None``.
+    frame_numbers
+        ``(T,)`` the frames' positions in the input (``keypoints_2d.csv``'s ``frame``).
+    keypoint_error
+        ``(T,)`` mean keypoint error against 2-D keypoint truth (``None`` without it).
     """
 
     joint_names: tuple[str, ...]
@@ -178,6 +186,9 @@ class RunFrames:
     log_evidence_increments: np.ndarray
     estimate_std: np.ndarray | None = None
     smoothed: SmoothedEstimate | None = None
+    keypoints: np.ndarray | None = None
+    frame_numbers: np.ndarray | None = None
+    keypoint_error: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -208,6 +219,7 @@ class RunFrames:
             "frame": np.arange(self.n_frames),
             "joint_error_deg": self.joint_error,
             "tip_error_px": self.tip_error,
+            **({} if self.keypoint_error is None else {"keypoint_error_px": self.keypoint_error}),
             "ess": self.ess,
             "ess_fraction": self.ess_fraction,
             "resampled": self.resampled,
@@ -285,7 +297,27 @@ class RunFrames:
             log_evidence_increments=np.asarray(columns["log_evidence_increment"], dtype=float),
             estimate_std=stack("std_", joints) if has_std else None,
             smoothed=smoothed,
+            keypoint_error=(
+                np.asarray(columns["keypoint_error_px"], dtype=float)
+                if "keypoint_error_px" in columns
+                else None
+            ),
         )
+
+    def keypoints_columns(self, seed: int) -> dict[str, np.ndarray] | None:
+        """The columns of ``keypoints_2d.csv`` for one seed (``None`` without keypoints):
+        ``seed, frame`` and ``<name>_u, <name>_v`` of the 21 keypoints."""
+        if self.keypoints is None:
+            return None
+        frames = np.arange(self.n_frames) if self.frame_numbers is None else self.frame_numbers
+        cols: dict[str, np.ndarray] = {
+            "seed": np.full(self.n_frames, seed, dtype=int),
+            "frame": np.asarray(frames, dtype=int),
+        }
+        for k, name in enumerate(KEYPOINT_NAMES):
+            cols[f"{name}_u"] = self.keypoints[:, k, 0]
+            cols[f"{name}_v"] = self.keypoints[:, k, 1]
+        return cols
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,7 +30,9 @@ from experiments.errors import ExperimentError
 from experiments.metrics import (
     fingertip_error_px,
     fingertips,
+    jitter_px,
     joint_angle_error_deg,
+    keypoint_errors_px,
     summarise_run,
 )
 from experiments.objects import load_motion_model
@@ -38,6 +40,7 @@ from experiments.records import POSE_LABELS, RunFrames, RunRecord, RunSummary
 from experiments.registry import Registry, default_registry
 from experiments.scene import Scene, cached_scene
 from experiments.smoothing import make_smoother
+from hand.model.keypoints import TIP_KEYPOINTS, model_keypoints
 from hand.tracking.state_space import StateSpace
 
 __all__ = [
@@ -236,6 +239,15 @@ def run_single(
                 fingertips(model, est_angles, est_pose),
                 fingertips(model, sequence.truth_angles, sequence.truth_pose),
             )
+    est_kp, kp_err, extra = None, None, {}
+    if config.object.kind == "hand":
+        est_kp = model_keypoints(model.project(est_angles, est_pose))
+        if sequence.truth_keypoints is not None:
+            kp_err, tip_err = keypoint_errors_px(est_kp, sequence.truth_keypoints, TIP_KEYPOINTS)
+            extra = {
+                "mean_keypoint_error_px": _nanmean_or_none(kp_err),
+                "keypoint_jitter_px": jitter_px(est_kp, sequence.truth_keypoints),
+            }
     seq_info = scene.sequence_info(config)
     hl_px = seq_info["hand_length_px"]
     m = config.metrics
@@ -247,6 +259,7 @@ def run_single(
     # the budget trackers are compared at: likelihood evaluations per frame (MCMC moves and
     # partial likelihoods count), frame 0 excluded (its initialisation is a plain weighting)
     summary["evals_per_frame"] = float(evals[1:].mean()) if T > 1 else float(evals[0])
+    summary.update(extra)
     if smoothed is not None:
         summary.update(smoothed.summary())
     frames = RunFrames(
@@ -262,6 +275,9 @@ def run_single(
         log_evidence_increments=res.log_evidence_increments,
         estimate_std=spread,
         smoothed=smoothed,
+        keypoints=est_kp,
+        frame_numbers=sequence.frame_numbers,
+        keypoint_error=kp_err,
     )
     timing = {"sequence_s": t_seq, "filter_s": t_filter, "wall_s": time.perf_counter() - t0}
     if smoothed is not None:
@@ -278,6 +294,12 @@ def run_single(
         log_evidence=frames.log_evidence,
         timing=timing,
     )
+
+
+def _nanmean_or_none(values: np.ndarray) -> float | None:
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.mean()) if finite.size else None
 
 
 def _joint_spread(space: Any, particles: Any, n_joints: int) -> np.ndarray:

@@ -96,7 +96,8 @@ class Scene:
             "lost_fraction": m.lost_fraction,
             "lost_run": m.lost_run,
             "has_truth": seq.truth_angles is not None,
-            "has_tip_truth": seq.truth_pose is not None,
+            "has_tip_truth": seq.truth_pose is not None or seq.truth_keypoints is not None,
+            "has_keypoint_truth": seq.truth_keypoints is not None,
             "n_clipped": int(seq.n_clipped),
             "notes": list(seq.notes),
         }
@@ -114,6 +115,9 @@ def build_scene(config: ExperimentConfig) -> Scene:
     # a synthetic sequence's generator loads the motion model (the process-wide one that
     # Scene.motion_model returns too); other sources never load it
     sequence = load_sequence(config, spec, model, lambda: load_motion_model(config))
+    if sequence.fit is not None:  # sequence.init: keypoints fitted the hand itself
+        spec = sequence.fit.spec()
+        model, hand_length = ArticulatedModel(spec), sequence.fit.hand_length
     return Scene(config, spec, model, float(hand_length), sequence)
 
 

@@ -38,7 +38,18 @@ from experiments.config import ExperimentConfig, SequenceConfig
 from experiments.errors import SequenceError
 from experiments.loading import resolve_package_path
 from experiments.objects import build_object, load_motion_model
+from experiments.real_frames import (
+    IMAGE_SUFFIXES,
+    KEYPOINTS_FILE,
+    detect_keypoints,
+    frames_layout,
+    image_files,
+    initial_fit,
+    learn_skin,
+    read_keypoints_csv,
+)
 from experiments.rendering import render_sequence
+from hand.model.kinematics import ArticulatedModel
 from hand.model.observation import ObservationPipeline
 from hand.motion.synthetic import generate_natural_motion
 
@@ -59,8 +70,6 @@ __all__ = [
 #: A frame whose silhouette covers less than this fraction of its pixels shows no hand.
 NO_HAND_FRACTION: float = 1e-3
 
-#: File suffixes read as frames from a ``frames`` folder.
-IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif")
 
 
 @dataclass
@@ -90,6 +99,16 @@ class FrameSequence:
         (``sequence.clip_to_limits``), 0 otherwise.
     notes
         Things about the input a report should say (fewer frames than asked for, ...).
+    truth_keypoints
+        ``(T, 21, 2)`` 2-D keypoint truth of real frames (NaN where not given), or ``None``.
+    detected_keypoints
+        ``(T, 21, 2)`` keypoints of ``sequence.detector`` (NaN where no hand was found), or
+        ``None``.
+    frame_numbers
+        ``(T,)`` the tracked frames' positions in the input (after start and stride).
+    fit
+        The :class:`hand.tracking.keypoint_fit.KeypointFit` of ``sequence.init:
+        keypoints`` (the object of every run), or ``None``.
     """
 
     name: str
@@ -102,6 +121,10 @@ class FrameSequence:
     image_shape: tuple[int, int]
     n_clipped: int = 0
     notes: list[str] = field(default_factory=list)
+    truth_keypoints: np.ndarray | None = None
+    detected_keypoints: np.ndarray | None = None
+    frame_numbers: np.ndarray | None = None
+    fit: Any = None
 
     @property
     def n_frames(self) -> int:
@@ -299,7 +322,7 @@ def read_frames(path: str | Path) -> np.ndarray:
         raise SequenceError(f"frames {p}: no such folder or video file")
     try:
         if p.is_dir():
-            files = sorted(f for f in p.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+            files = image_files(p)
             if not files:
                 raise SequenceError(
                     f"frames {p}: no images ({', '.join(IMAGE_SUFFIXES)}) in the folder"
@@ -414,14 +437,28 @@ def _trajectory_inputs(
     return angles[idx], name, n_clipped, notes
 
 
-def _frames_inputs(
-    config: ExperimentConfig, model: Any
-) -> tuple[np.ndarray, np.ndarray | None, int, list[str]]:
+@dataclass(frozen=True)
+class _FramesInputs:
+    images: np.ndarray
+    truth: np.ndarray | None
+    n_clipped: int
+    notes: list[str]
+    index: np.ndarray
+    truth_keypoints: np.ndarray | None
+
+
+def _frames_inputs(config: ExperimentConfig, model: Any) -> _FramesInputs:
     """The selected images of a frames sequence, the truth (or None), clips, notes."""
     seq = config.sequence
     notes: list[str] = []
-    images = read_frames(str(seq.path))
+    layout = frames_layout(seq)
+    images = read_frames(str(layout.images))
     idx = _select(len(images), seq, notes)
+    truth_kp = None
+    if layout.keypoints is not None:
+        names = [f.name for f in image_files(layout.images)] if layout.images.is_dir() else [
+            f"{i}" for i in range(len(images))]  # fmt: skip
+        truth_kp = read_keypoints_csv(layout.keypoints, names)[idx]
     images = images[idx]
     truth = None
     n_clipped = 0
@@ -433,7 +470,7 @@ def _frames_inputs(
                 f"frames need {idx.max() + 1}"
             )
         truth, n_clipped = _limited(truth_all[idx], model, f"truth {seq.truth_path}", seq)
-    return images, truth, n_clipped, notes
+    return _FramesInputs(images, truth, n_clipped, notes, idx, truth_kp)
 
 
 def check_sequence(config: ExperimentConfig) -> str:
@@ -455,10 +492,14 @@ def check_sequence(config: ExperimentConfig) -> str:
     _, model, _ = build_object(config.object)
     seq = config.sequence
     if seq.source == "frames":
-        images, truth, n_clipped, notes = _frames_inputs(config, model)
-        what = f"frames {seq.path}: {len(images)} frames" + (
-            ", with truth" if truth is not None else ", no truth"
+        inputs = _frames_inputs(config, model)
+        n_clipped, notes = inputs.n_clipped, inputs.notes
+        what = f"frames {seq.path}: {len(inputs.images)} frames" + (
+            ", with truth" if inputs.truth is not None else ", no truth"
         )
+        if inputs.truth_keypoints is not None:
+            given = np.isfinite(inputs.truth_keypoints[:, :, 0]).any(axis=1)
+            what += f", keypoint truth for {int(given.sum())} frames ({KEYPOINTS_FILE})"
     else:
         angles, name, n_clipped, notes = _trajectory_inputs(config, model)
         what = f"{seq.source} {name}: {angles.shape[0]} frames"
@@ -536,22 +577,10 @@ def load_sequence(
     seq = config.sequence
     if spec is None or model is None:
         spec, model, _ = build_object(config.object)
-    names = tuple(model.joint_names)
-    pipeline = ObservationPipeline(**seq.observation)
     if seq.source == "frames":
-        images, truth, n_clipped, notes = _frames_inputs(config, model)
-        assert seq.initial_pose is not None
-        init_angles = _initial_angles(seq, names)
-        init_pose = np.asarray(seq.initial_pose.translation, dtype=float)
-        observations = [pipeline.process(im) for im in images]
-        notes = [*notes, *_no_hand_note(observations, pipeline.segmentation)]
-        name = Path(str(seq.path)).stem
-        # real frames: the true translation is unknown, so only the joint error is measured
-        return FrameSequence(
-            name, images, observations, truth, None, init_angles, init_pose,
-            tuple(images.shape[1:3]), n_clipped, notes,
-        )  # fmt: skip
+        return _frames_sequence(config, model)
     angles, name, n_clipped, notes = _trajectory_inputs(config, model, motion)
+    pipeline = ObservationPipeline(**seq.observation)
     r = seq.render
     start = r.start if r.start is not None else (r.width / 2.0, r.height / 2.0)
     poses = drift_path(angles.shape[0], start, r.drift_px, r.max_offset_px, r.seed)
@@ -561,4 +590,48 @@ def load_sequence(
     return FrameSequence(
         name, images, observations, angles, poses, angles[0].copy(), poses[0].copy(),
         (r.height, r.width), n_clipped, notes,
+    )  # fmt: skip
+
+
+def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
+    """A ``frames`` sequence: images, keypoints (truth, detector), the start, observations."""
+    seq = config.sequence
+    inputs = _frames_inputs(config, model)
+    notes = list(inputs.notes)
+    detected, note = detect_keypoints(seq, inputs.images)
+    if note:
+        notes.append(note)
+    fit = None
+    if seq.init == "keypoints":
+        handedness = config.object.handedness if config.object.kind == "hand" else "auto"
+        fit = initial_fit(seq, inputs.truth_keypoints, detected, handedness)
+        model = ArticulatedModel(fit.spec())
+        init_angles, init_pose = fit.joint_angles.copy(), fit.pose.copy()
+        notes.append(
+            f"start fitted to the first frame's keypoints: {fit.handedness} hand, HL "
+            f"{fit.hand_length:.0f} px, HB {fit.hand_breadth:.0f} px, RMS {fit.rms_px:.1f} px"
+        )
+    else:
+        assert seq.initial_pose is not None
+        init_angles = _initial_angles(seq, tuple(model.joint_names))
+        init_pose = np.asarray(seq.initial_pose.translation, dtype=float)
+    params = dict(seq.observation)
+    if params.get("segmentation") == "learned":
+        params["skin_model"] = learn_skin(inputs.images[0], model, init_angles, init_pose)
+    try:
+        pipeline = ObservationPipeline(**params)
+    except (TypeError, ValueError) as err:
+        raise SequenceError(f"sequence.observation: {err}") from None
+    observations = [pipeline.process(im) for im in inputs.images]
+    if detected is not None:
+        for obs, kp in zip(observations, detected, strict=True):
+            obs.keypoints = kp if np.isfinite(kp).all(axis=1).any() else None
+    notes += _no_hand_note(observations, pipeline.segmentation)
+    name = Path(str(seq.path)).stem
+    # the true pose of real frames is unknown: tips are scored against keypoint truth
+    return FrameSequence(
+        name, inputs.images, observations, inputs.truth, None, init_angles, init_pose,
+        tuple(inputs.images.shape[1:3]), inputs.n_clipped, notes,
+        truth_keypoints=inputs.truth_keypoints, detected_keypoints=detected,
+        frame_numbers=inputs.index, fit=fit,
     )  # fmt: skip

@@ -27,6 +27,9 @@ __all__ = [
     "repository_root",
     "shared_data_dir",
     "in_ci",
+    "REAL_VIDEO_ENV",
+    "REAL_VIDEO_BESIDE_CLONE",
+    "real_video_dir",
     "display_path",
 ]
 
@@ -61,6 +64,30 @@ def shared_data_dir(environ: Mapping[str, str] | None = None) -> Path:
         return Path(value).expanduser()
     # normalised, not resolved: a ../shared that is a symbolic link keeps its name
     return Path(os.path.normpath(repository_root() / SHARED_DATA_BESIDE_CLONE))
+
+
+#: The environment variable naming the real-video folder (``ge2019_realworld``).
+REAL_VIDEO_ENV = "HANDSMC_REAL_VIDEO"
+#: Its default place, relative to the repository root (CI's layout).
+REAL_VIDEO_BESIDE_CLONE = Path("..") / "shared" / "data" / "real_video" / "ge2019_realworld"
+
+
+def real_video_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """The shared real-video folder: ``$HANDSMC_REAL_VIDEO``, else beside the clone.
+
+    The frames are under a non-commercial licence: tests and benchmarks read them from
+    there, nothing ships them.
+
+    Parameters
+    ----------
+    environ
+        The environment to read (default :data:`os.environ`).
+    """
+    env = os.environ if environ is None else environ
+    value = (env.get(REAL_VIDEO_ENV) or "").strip()
+    if value:
+        return Path(value).expanduser()
+    return Path(os.path.normpath(repository_root() / REAL_VIDEO_BESIDE_CLONE))
 
 
 def in_ci(environ: Mapping[str, str] | None = None) -> bool:

@@ -84,7 +84,7 @@ MALFORMED = [
     ("state_space: joint", "state_space: latent",
      ["methods[0].state_space", "'joint' or 'configuration'", "'latent'"]),
     ("proposal: bootstrap", "proposal: bootstrp",
-     ["methods[0].proposal", "unknown proposal 'bootstrp'", "bootstrap, manifold, random_search",
+     ["methods[0].proposal", "unknown proposal 'bootstrp'", "bootstrap, keypoint_driven, manifold",
       "import path"]),
     ("params: {sigma: 0.1}", "params: {sigmaa: 0.1}",
      ["methods[1].proposal", "bad params for proposal 'manifold'", "sigmaa", "defensive_fraction"]),

@@ -1,0 +1,65 @@
+# Real camera frames: the 300 frames of ../shared/data/real_video/ge2019_realworld (a real
+# hand before a cluttered, partly skin-coloured background, with 2-D keypoint truth; a
+# non-commercial licence, so the frames are not shipped: point sequence.path at them, e.g.
+#   handsmc run experiments/configs/real_video.yaml --out runs/real \
+#     --set sequence.path=../shared/data/real_video/ge2019_realworld
+# benchmarks/real_video.py runs it and writes docs/results.md's real-video section).
+#
+# The tracker starts from the first frame's keypoints (init: keypoints fits the hand's
+# length, breadth, side, similarity pose and joint angles); the skin colour is learned from
+# that frame (segmentation: learned) and only edges near the skin are kept (edge_band), so
+# the background's texture is ignored. Real motion here is fast (a tenth of the hand length
+# per frame at the median) and rotates the hand in the image: the dynamics are
+# heavy-tailed (the fused tracker's wide, with resets of each finger to the natural-motion
+# model).
+#   * edges: the paper's observation model (edges + silhouette) alone;
+#   * fused: the same, fused with MediaPipe Hands' keypoints (sequence.detector, an extra:
+#     pip install "handsmc[detector]"; skipped with a note where it is not installed)
+#     through a keypoint likelihood and a detector-driven proposal (ICONDENSATION).
+name: real_video
+object: {kind: hand, handedness: auto}
+motion_model: {source: shipped}
+sequence:
+  source: frames
+  path: ../../../shared/data/real_video/ge2019_realworld
+  init: keypoints
+  detector: {name: mediapipe}
+  observation:
+    segmentation: learned
+    largest_region: true
+    edge_band: 6
+    edge_channels: grey
+    edge_sigma: 2.0
+    low_threshold: 0.04
+    high_threshold: 0.1
+    morph_radius: 2
+seeds: [0, 1, 2]
+metrics: {lost_fraction: 0.1, lost_run: 10}
+methods:
+  # the paper's observation model alone; the best of the settings measured (docs/results.md)
+  - name: edges
+    state_space: joint
+    pose: similarity
+    prior:
+      name: heavy_tailed
+      params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0, sigma_translation_px: 6.0,
+               sigma_rotation_rad: 0.06, sigma_log_scale: 0.02}
+    likelihood: {name: edge_silhouette, params: {temperature: 4.0, natural_prior: 4.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # edges and silhouette fused with the detector's keypoints. On real frames the image terms
+  # mislead (docs/results.md), so they enter with a high temperature; the keypoint term is
+  # sharp, so the tempered update needs more stages to meet it without degenerating.
+  - name: fused
+    state_space: joint
+    pose: similarity
+    prior:
+      name: heavy_tailed
+      params: {sigma_deg: 8.0, tail_prob: 0.1, tail_scale: 4.0, reset_prob: 0.05,
+               sigma_translation_px: 8.0, sigma_rotation_rad: 0.12, sigma_log_scale: 0.02}
+    proposal: {name: keypoint_driven, params: {fraction: 0.3}}
+    likelihood: {name: edge_silhouette, params: {temperature: 64.0, keypoints: 1.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 12}}
+    n_particles: 300
+    ess_threshold: 1.0

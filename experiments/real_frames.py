@@ -1,0 +1,225 @@
+"""Real camera frames: the folder layout, 2-D keypoint truth, the keypoint start, skin colour.
+
+A ``frames`` sequence whose ``sequence.path`` holds a ``frames/`` folder reads its images
+from there and, when present, ``keypoints_2d.csv`` beside it as ground truth (or
+``sequence.keypoints_path``). The CSV has a ``frame`` column (and optionally ``image``, the
+frame's file), then ``<name>_u, <name>_v`` for the 21 names of
+:data:`hand.model.keypoints.KEYPOINT_NAMES`; it may cover any subset of the frames. A row
+belongs to the frame whose file name is its ``image`` (when the column is there), else to
+the frame whose file-name number is its ``frame`` (``00042.jpg`` is frame 42), else to the
+``frame``-th image in name order.
+
+``sequence.init: keypoints`` fits the cardboard hand to the first frame's keypoints
+(:func:`hand.tracking.keypoint_fit.fit_to_keypoints`: proportions, handedness, similarity
+pose, joint angles); the fitted hand is the object of every run. ``observation:
+{segmentation: learned}`` learns the skin colour from the first frame with the initial
+hand's rendered silhouette as the skin sample (:class:`hand.model.skin.SkinColourModel`),
+leaving out what lies beyond the wrist (the forearm is skin too).
+"""
+
+from __future__ import annotations
+
+import csv
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from experiments.config import MethodConfig, SequenceConfig
+from experiments.errors import SequenceError
+from hand.model.detector import MISSING_DETECTOR, MediaPipeHands, detector_available
+from hand.model.keypoints import KEYPOINT_NAMES, keypoint_columns, model_keypoints
+from hand.model.kinematics import ArticulatedModel
+from hand.model.render import render_silhouettes
+from hand.model.skin import SkinColourModel
+from hand.tracking.keypoint_fit import KeypointFit, fit_to_keypoints
+
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "KEYPOINTS_FILE",
+    "image_files",
+    "FramesLayout",
+    "frames_layout",
+    "read_keypoints_csv",
+    "detect_keypoints",
+    "initial_fit",
+    "learn_skin",
+    "uses_keypoints",
+]
+
+#: File suffixes read as frames from a ``frames`` folder.
+IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif")
+#: The keypoint truth file looked for beside a ``frames/`` folder.
+KEYPOINTS_FILE = "keypoints_2d.csv"
+_NUMBER = re.compile(r"(\d+)")
+
+
+def image_files(folder: Path) -> list[Path]:
+    """The images of a frames folder, in file-name order."""
+    return sorted(f for f in folder.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+
+
+@dataclass(frozen=True)
+class FramesLayout:
+    """Where a frames sequence's images and keypoint truth are.
+
+    Attributes
+    ----------
+    images : Path
+        The folder of images (or a video file).
+    keypoints : Path or None
+        The 2-D keypoint truth CSV, if any.
+    """
+
+    images: Path
+    keypoints: Path | None
+
+
+def frames_layout(seq: SequenceConfig) -> FramesLayout:
+    """The images and keypoint files of ``seq`` (``path`` with a ``frames/`` folder or not)."""
+    root = Path(str(seq.path))
+    images = root / "frames" if (root / "frames").is_dir() else root
+    keypoints = None
+    if seq.keypoints_path is not None:
+        keypoints = Path(seq.keypoints_path)
+        if not keypoints.is_file():
+            raise SequenceError(f"sequence.keypoints_path {keypoints}: no such file")
+    elif images != root and (root / KEYPOINTS_FILE).is_file():
+        keypoints = root / KEYPOINTS_FILE
+    return FramesLayout(images, keypoints)
+
+
+def _frame_number(name: str) -> int | None:
+    found = _NUMBER.findall(Path(name).stem)
+    return int(found[-1]) if found else None
+
+
+def read_keypoints_csv(path: str | Path, image_names: list[str]) -> np.ndarray:
+    """2-D keypoints per frame, ``(T, 21, 2)`` with NaN for frames (or points) not given.
+
+    Parameters
+    ----------
+    path
+        The CSV (see the module notes for its columns and how rows find their frames).
+    image_names
+        The sequence's image file names, in frame order (all frames of the folder).
+
+    Raises
+    ------
+    SequenceError
+        Naming the file, the row and the column for missing columns, unparsable values,
+        rows that match no frame, or a frame given twice.
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+            header = list(rows[0].keys()) if rows else []
+    except OSError as err:
+        raise SequenceError(f"keypoints {p}: cannot read ({err})") from None
+    if not rows:
+        raise SequenceError(f"keypoints {p}: no rows")
+    missing = [c for c in ("frame", *keypoint_columns()) if c not in header]
+    if missing:
+        shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
+        raise SequenceError(f"keypoints {p}: missing columns {shown}")
+    by_name = {Path(n).name: i for i, n in enumerate(image_names)}
+    numbers = [_frame_number(n) for n in image_names]
+    by_number = (
+        {n: i for i, n in enumerate(numbers)}
+        if all(n is not None for n in numbers) and len(set(numbers)) == len(numbers)
+        else None
+    )
+    out = np.full((len(image_names), len(KEYPOINT_NAMES), 2), np.nan)
+    seen: dict[int, int] = {}
+    for r, row in enumerate(rows, start=2):  # line numbers as an editor shows them
+        if row.get("image"):
+            index = by_name.get(Path(row["image"]).name)
+            what = f"image {row['image']!r}"
+        else:
+            try:
+                frame = int(row["frame"])
+            except ValueError:
+                raise SequenceError(f"keypoints {p} line {r}: frame {row['frame']!r} is not an "
+                                    "integer") from None  # fmt: skip
+            index = by_number.get(frame) if by_number is not None else (
+                frame if 0 <= frame < len(image_names) else None)  # fmt: skip
+            what = f"frame {frame}"
+        if index is None:
+            raise SequenceError(f"keypoints {p} line {r}: {what} matches no image in the folder")
+        if index in seen:
+            raise SequenceError(
+                f"keypoints {p} line {r}: {what} was already given on line {seen[index]}"
+            )
+        seen[index] = r
+        for k, name in enumerate(KEYPOINT_NAMES):
+            for a, axis in enumerate(("u", "v")):
+                col = f"{name}_{axis}"
+                text = (row.get(col) or "").strip()
+                if text in ("", "nan", "NaN"):
+                    continue
+                try:
+                    out[index, k, a] = float(text)
+                except ValueError:
+                    raise SequenceError(
+                        f"keypoints {p} line {r}: column {col} = {text!r} is not a number"
+                    ) from None
+    return out
+
+
+def detect_keypoints(seq: SequenceConfig, images: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """The detector's keypoints of every frame (or ``None``) and a note for the report."""
+    det = seq.detector
+    if det is None:
+        return None, ""
+    if not detector_available():
+        return None, f"sequence.detector {det.name}: not installed ({MISSING_DETECTOR})"
+    kp = MediaPipeHands(
+        det.model_complexity, det.min_detection_confidence, det.min_tracking_confidence
+    ).detect(images)
+    found = np.isfinite(kp[:, 0, 0])
+    return kp, f"detector {det.name}: a hand in {int(found.sum())} of {len(kp)} frames"
+
+
+def initial_fit(
+    seq: SequenceConfig, truth: np.ndarray | None, detected: np.ndarray | None, handedness: str
+) -> KeypointFit:
+    """The hand fitted to the first frame's keypoints (truth first, else the detector's)."""
+    for source, kp in (("keypoint truth", truth), ("detector", detected)):
+        if kp is not None and np.isfinite(kp[0]).all(axis=1).sum() >= 6:
+            try:
+                return fit_to_keypoints(kp[0], handedness=handedness)
+            except ValueError as err:
+                raise SequenceError(f"sequence.init keypoints ({source}): {err}") from None
+    raise SequenceError(
+        "sequence.init is 'keypoints' but the first frame has no keypoints (give a "
+        f"{KEYPOINTS_FILE} with a row for it, sequence.keypoints_path, or a sequence.detector)"
+    )
+
+
+def learn_skin(
+    image: np.ndarray, model: ArticulatedModel, angles: np.ndarray, pose: np.ndarray
+) -> SkinColourModel:
+    """A skin-colour model of the first frame, the initial hand's silhouette as the skin."""
+    proj = model.project(np.asarray(angles, float)[None], np.asarray(pose, float)[None])
+    shape = image.shape[:2]
+    hand = render_silhouettes(proj, shape)[0]
+    kp = model_keypoints(proj)[0]
+    wrist, mcp = kp[0], kp[KEYPOINT_NAMES.index("middle_mcp")]
+    axis = (mcp - wrist) / max(float(np.hypot(*(mcp - wrist))), 1e-9)
+    v, u = np.mgrid[: shape[0], : shape[1]]
+    beyond_wrist = (u - wrist[0]) * axis[0] + (v - wrist[1]) * axis[1] < 0
+    try:
+        return SkinColourModel.learn(np.asarray(image, float) / 255.0, hand, ignore=beyond_wrist)
+    except ValueError as err:
+        raise SequenceError(f"sequence.observation segmentation 'learned': {err}") from None
+
+
+def uses_keypoints(method: MethodConfig) -> bool:
+    """Whether a method reads detected keypoints (the keypoint term or proposal)."""
+    if method.proposal.name == "keypoint_driven":
+        return True
+    return method.likelihood.name == "edge_silhouette" and (
+        float(method.likelihood.params.get("keypoints", 0.0)) > 0
+    )
