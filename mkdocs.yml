@@ -97,6 +97,7 @@ nav:
       - 4. Your own plug-in: tutorial_plugin.md
       - 5. Your own video frames: tutorial_video_frames.md
       - 6. A sweep on Dask: tutorial_dask_sweep.md
+      - 7. Track your own video: tutorial_real_video.md
   - Running experiments: running_experiments.md
   - Results:
       - The paper's comparison: results.md

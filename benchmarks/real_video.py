@@ -27,6 +27,7 @@ for every method and for ``detector`` (its ``fps`` is MediaPipe's on this machin
 from __future__ import annotations
 
 import argparse
+import copy
 import shutil
 import sys
 import time
@@ -39,6 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+import smc  # noqa: E402
 from benchmarks.paper_comparison import write_docs as _write_section  # noqa: E402
 from experiments.experiment import run_experiment  # noqa: E402
 from experiments.io import write_json  # noqa: E402
@@ -51,10 +53,14 @@ from experiments.metrics import (  # noqa: E402
     tracked_fraction,
 )
 from experiments.records import RunRecord  # noqa: E402
+from experiments.runner import build_filter  # noqa: E402
 from experiments.scene import cached_scene  # noqa: E402
 from experiments.shared_data import display_path, real_video_dir  # noqa: E402
 from hand.model.detector import MediaPipeHands, detector_available  # noqa: E402
-from hand.model.keypoints import TIP_KEYPOINTS  # noqa: E402
+from hand.model.keypoints import TIP_KEYPOINTS, model_keypoints  # noqa: E402
+from hand.tracking.edge import EdgeLikelihood  # noqa: E402
+from hand.tracking.keypoint_fit import fit_state_to_keypoints  # noqa: E402
+from hand.tracking.silhouette import SilhouetteLikelihood  # noqa: E402
 
 BEGIN = "<!-- BEGIN GENERATED: benchmarks/real_video.py -->"
 END = "<!-- END GENERATED: benchmarks/real_video.py -->"
@@ -77,19 +83,30 @@ def score(est: np.ndarray, truth: np.ndarray, threshold: float, run: int) -> dic
     }
 
 
-def method_rows(records: list[Any], truth: np.ndarray, threshold: float, run: int) -> dict:
-    """Per method: the metrics, mean over its seeds, and the per-seed tracked fractions."""
+def method_rows(
+    records: list[Any], model: Any, truth: np.ndarray, threshold: float, run: int
+) -> dict:
+    """Per method: the metrics, mean over its seeds, and the per-seed tracked fractions; a
+    method with a smoother has a second row, ``<method>_smoothed``, for the smoothed
+    estimate (backward simulation over the whole sequence: offline, lower jitter)."""
     rows: dict[str, dict[str, Any]] = {}
     for name in dict.fromkeys(r.method for r in records):
         runs = [r for r in records if r.method == name and isinstance(r, RunRecord)]
         if not runs:
             continue
-        scored = [score(r.frames.keypoints, truth, threshold, run) for r in runs]
-        row = {k: float(np.mean([s[k] for s in scored])) for k in scored[0]}
-        row["fps"] = float(np.mean([r.summary.fps for r in runs]))
-        row["evals_per_frame"] = float(np.mean([r.summary.evals_per_frame for r in runs]))
-        row["tracked_by_seed"] = [s["tracked_fraction"] for s in scored]
-        rows[name] = row
+        tracks = {name: [r.frames.keypoints for r in runs]}
+        if all(r.frames.smoothed is not None for r in runs):
+            tracks[f"{name}_smoothed"] = [
+                model_keypoints(model.project(r.frames.smoothed.angles, r.frames.smoothed.pose))
+                for r in runs
+            ]
+        for label, kps in tracks.items():
+            scored = [score(kp, truth, threshold, run) for kp in kps]
+            row = {k: float(np.mean([s[k] for s in scored])) for k in scored[0]}
+            row["fps"] = float(np.mean([r.summary.fps for r in runs]))
+            row["evals_per_frame"] = float(np.mean([r.summary.evals_per_frame for r in runs]))
+            row["tracked_by_seed"] = [s["tracked_fraction"] for s in scored]
+            rows[label] = row
     return rows
 
 
@@ -110,17 +127,72 @@ def table(rows: dict[str, dict[str, Any]]) -> str:
 
 def targets(rows: dict[str, dict[str, Any]], hl: float) -> dict[str, bool | None]:
     """The issue's targets, met or not (``None``: not measured)."""
-    e, f, d = rows.get("edges"), rows.get("fused"), rows.get("detector")
+    e, d = rows.get("edges"), rows.get("detector")
     out: dict[str, bool | None] = {
         "edges.tracked_fraction >= 0.8": None if e is None else e["tracked_fraction"] >= 0.8,
         "edges.tip_error_px <= 0.1 HL": None if e is None else e["tip_error_px"] <= 0.1 * hl,
         "edges.fps >= 5": None if e is None else e["fps"] >= 5,
     }
-    if f is not None and d is not None:
-        out["fused.keypoint_error_px <= detector"] = f["keypoint_error_px"] <= d[
-            "keypoint_error_px"]  # fmt: skip
-        out["fused.jitter_px < detector"] = f["jitter_px"] < d["jitter_px"]
+    for name in ("fused", "fused_smoothed"):
+        f = rows.get(name)
+        if f is not None and d is not None:
+            out[f"{name}.keypoint_error_px <= detector"] = (
+                f["keypoint_error_px"] <= d["keypoint_error_px"]
+            )
+            out[f"{name}.jitter_px < detector"] = f["jitter_px"] < d["jitter_px"]
     return out
+
+
+def one_step_from_truth(scene: Any, config: Any, frames: range) -> dict[str, float]:
+    """Why ``edges`` is lost: its filter started at the truth, one frame at a time.
+
+    For each frame ``t``, the particles start at the cardboard hand fitted to frame
+    ``t - 1``'s true keypoints (``fit_state_to_keypoints``, warm-started frame to frame),
+    and ``edges`` filters frames ``t - 1`` and ``t``. Returned means over the frames: the
+    fingertip error of its estimate at ``t``, of the truth's fit at ``t``, and of staying at
+    ``t - 1``'s fit; and the edge and silhouette log likelihoods of the estimate minus those
+    of the truth's fit (positive: the likelihood prefers the estimate).
+    """
+    method = config.method("edges").model_copy(deep=True)
+    method.likelihood.params["natural_prior"] = 0.0  # the image terms alone
+    pf0, space, plugins = build_filter(scene, method, 0)
+    model, seq = scene.model, scene.sequence
+    truth = seq.truth_keypoints
+    fit = seq.fit
+    x = np.concatenate([fit.pose[:3], [0.0], fit.joint_angles])
+    fits = {}
+    for t in range(max(frames) + 1):
+        x, _, _ = fit_state_to_keypoints(model, truth[t], x)
+        fits[t] = space.from_render(x[None, 4:], np.array([[x[0], x[1], x[2], np.exp(x[3])]]))[0]
+    lik = plugins["likelihood"]
+    edge = next(term for term, _ in lik.terms if isinstance(term, EdgeLikelihood))
+    sil = next(term for term, _ in lik.terms if isinstance(term, SilhouetteLikelihood))
+
+    def tips(state: np.ndarray, t: int) -> float:
+        angles, pose = space.to_render(state[None])
+        kp = model_keypoints(model.project(angles, pose))
+        return float(keypoint_errors_px(kp, truth[t : t + 1], TIP_KEYPOINTS)[1][0])
+
+    rows = []
+    for t in frames:
+        start = fits[t - 1]
+        spread = np.concatenate([[1.0, 1.0, 0.01, 0.005], np.ones(space.dim - 4)])
+        initial = smc.GaussianInitial(start, np.diag(spread**2))
+        pf = smc.ParticleFilter(
+            initial=initial, prior=plugins["prior"], likelihood=lik, update=plugins["update"],
+            n_particles=method.n_particles, ess_threshold=1.0, seed=t,
+        )  # fmt: skip
+        obs = [copy.copy(seq.observations[s]) for s in (t - 1, t)]
+        for o in obs:
+            o.cache = {}
+        est = pf.run(obs).means[1]
+        both = np.stack([est, fits[t]])
+        rows.append((tips(est, t), tips(fits[t], t), tips(start, t),
+                     float(np.diff(edge.log_likelihood(both, obs[1]))[0] * -1),
+                     float(np.diff(sil.log_likelihood(both, obs[1]))[0] * -1)))  # fmt: skip
+    keys = ("estimate_tip_error_px", "truth_fit_tip_error_px", "stay_tip_error_px",
+            "edge_ll_estimate_minus_truth", "silhouette_ll_estimate_minus_truth")  # fmt: skip
+    return dict(zip(keys, np.mean(rows, axis=0).tolist(), strict=True))
 
 
 def write_images(docs: Path, scene: Any, records: list[Any], data: Path) -> list[str]:
@@ -184,6 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "out" / "real_video")
     ap.add_argument("--docs", type=Path, default=ROOT / "docs")
     ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
+    ap.add_argument("--no-step", action="store_true", help="skip the from-the-truth diagnosis")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     data = args.data or real_video_dir()
@@ -205,7 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     truth = scene.sequence.truth_keypoints
     result = run_experiment(config, args.out, workers=args.workers, progress=False,
                             mode="overwrite")  # fmt: skip
-    rows = method_rows(list(result.records), truth, threshold, config.metrics.lost_run)
+    rows = method_rows(
+        list(result.records), scene.model, truth, threshold, config.metrics.lost_run
+    )
     if detector_available():
         t1 = time.perf_counter()
         raw = MediaPipeHands().detect(scene.sequence.images)
@@ -219,11 +294,18 @@ def main(argv: list[str] | None = None) -> int:
           + "; ".join(result.notes + scene.sequence.notes))  # fmt: skip
     for k, v in met.items():
         print(f"  target {k}: {'met' if v else 'missed' if v is not None else 'not measured'}")
+    step = None
+    if "edges" in rows and not args.no_step and truth is not None:
+        step = one_step_from_truth(scene, config, range(2, min(100, scene.sequence.n_frames), 4))
+        print("edges started at the truth, one frame:",
+              ", ".join(f"{k} {v:.1f}" for k, v in step.items()))  # fmt: skip
     figures: dict[str, Any] = {f"{m}.{k}": r.get(k) for m, r in rows.items() for k in METRICS}
     figures.update({
         "hand_length_px": hl, "threshold_px": threshold, "frames": scene.sequence.n_frames,
         "seeds": args.seeds, "targets": met, "wall_s": time.perf_counter() - t0,
     })  # fmt: skip
+    if step is not None:
+        figures.update({f"edges_from_truth.{k}": v for k, v in step.items()})
     if args.json:
         write_json(args.json, figures)
     if not args.no_docs:
@@ -236,6 +318,10 @@ def main(argv: list[str] | None = None) -> int:
             "the same way.", "", text, "",
             *[f"- target {k}: **{'met' if v else 'missed'}**" for k, v in met.items()
               if v is not None],
+            *([] if step is None else [
+                "", "`edges` started at the truth's fit of the previous frame, one frame "
+                "(frames 2, 6, ..., 98, the image terms alone): "
+                + ", ".join(f"{k.replace('_', ' ')} {v:.1f}" for k, v in step.items()) + "."]),
             "", *[f"![{Path(p).stem}]({p})" for p in pictures], "",
             "The frames are © Snap Inc., non-commercial research and education only "
             "(images/real_video_LICENSE).",

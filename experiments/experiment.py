@@ -22,6 +22,7 @@ with the same config are kept; the others run).
 
 from __future__ import annotations
 
+import dataclasses
 import fnmatch
 import shutil
 import time
@@ -43,6 +44,7 @@ from experiments.report import method_summaries, ranked_methods, write_run_repor
 from experiments.scene import Scene, cached_scene
 from experiments.sweep import expand_runs, run_specs
 from hand.model.detector import MISSING_DETECTOR, detector_available
+from hand.model.keypoints import model_keypoints
 
 __all__ = [
     "ExperimentResult",
@@ -195,11 +197,15 @@ def prepare_out_dir(out: Path, config: ExperimentConfig, mode: str = "new") -> N
         )
 
 
-def _finished_records(out: Path, config: ExperimentConfig) -> dict[tuple[str, int], RunRecord]:
+def _finished_records(
+    out: Path, config: ExperimentConfig, scene: Scene | None = None
+) -> dict[tuple[str, int], RunRecord]:
     """The runs a previous run of the same config left in ``out``, by (method, seed).
 
     Rebuilt from ``summary.json`` and ``<method>/frames.csv`` (which hold every number the
-    report needs, written exactly, so the files written again are the same bytes).
+    report needs, written exactly, so the files written again are the same bytes); the
+    hand's keypoints, which frames.csv does not hold, are recomputed from the estimate there
+    with the scene's model.
     """
     try:
         summary = read_json(out / "summary.json")
@@ -230,6 +236,14 @@ def _finished_records(out: Path, config: ExperimentConfig) -> dict[tuple[str, in
                 )
             except (KeyError, TypeError, ValueError):
                 continue
+            if scene is not None and config.object.kind == "hand":
+                frames = dataclasses.replace(
+                    frames,
+                    keypoints=model_keypoints(
+                        scene.model.project(frames.estimate_angles, frames.estimate_pose)
+                    ),
+                    frame_numbers=scene.sequence.frame_numbers,
+                )
             found[(m.name, seed)] = RunRecord(
                 method=m.name,
                 seed=seed,
@@ -336,7 +350,7 @@ def run_experiment(
     scene = cached_scene(config)
     resolved = config
     config, skipped = _without_missing_detector(config, scene)
-    finished = _finished_records(out, config) if mode == "resume" else {}
+    finished = _finished_records(out, config, scene) if mode == "resume" else {}
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", dump_config(resolved))
     specs = expand_runs(config)

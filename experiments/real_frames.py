@@ -42,6 +42,7 @@ __all__ = [
     "FramesLayout",
     "frames_layout",
     "read_keypoints_csv",
+    "frame_numbers",
     "detect_keypoints",
     "initial_fit",
     "learn_skin",
@@ -93,6 +94,15 @@ def frames_layout(seq: SequenceConfig) -> FramesLayout:
 def _frame_number(name: str) -> int | None:
     found = _NUMBER.findall(Path(name).stem)
     return int(found[-1]) if found else None
+
+
+def frame_numbers(image_names: list[str]) -> np.ndarray:
+    """The frames' numbers as keypoint files use them: the number in each file name when
+    every name has a distinct one (``00042.jpg`` is 42), else the position in name order."""
+    numbers = [_frame_number(n) for n in image_names]
+    if all(n is not None for n in numbers) and len(set(numbers)) == len(numbers):
+        return np.asarray(numbers, dtype=int)
+    return np.arange(len(image_names))
 
 
 def read_keypoints_csv(path: str | Path, image_names: list[str]) -> np.ndarray:

@@ -169,7 +169,8 @@ class RunFrames:
         ``(T, 21, 2)`` the estimate's keypoints (:data:`hand.model.keypoints.KEYPOINT_NAMES`)
         for the cardboard hand, else ``None``.
     frame_numbers
-        ``(T,)`` the frames' positions in the input (``keypoints_2d.csv``'s ``frame``).
+        ``(T,)`` the frames' numbers (``keypoints_2d.csv``'s ``frame``, numbered as the input
+        keypoint file numbers them).
     keypoint_error
         ``(T,)`` mean keypoint error against 2-D keypoint truth (``None`` without it).
     """

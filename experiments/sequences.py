@@ -42,6 +42,7 @@ from experiments.real_frames import (
     IMAGE_SUFFIXES,
     KEYPOINTS_FILE,
     detect_keypoints,
+    frame_numbers,
     frames_layout,
     image_files,
     initial_fit,
@@ -105,7 +106,8 @@ class FrameSequence:
         ``(T, 21, 2)`` keypoints of ``sequence.detector`` (NaN where no hand was found), or
         ``None``.
     frame_numbers
-        ``(T,)`` the tracked frames' positions in the input (after start and stride).
+        ``(T,)`` the tracked frames' numbers as keypoint files use them (the number in the
+        file name, else the position in the input).
     fit
         The :class:`hand.tracking.keypoint_fit.KeypointFit` of ``sequence.init:
         keypoints`` (the object of every run), or ``None``.
@@ -455,9 +457,9 @@ def _frames_inputs(config: ExperimentConfig, model: Any) -> _FramesInputs:
     images = read_frames(str(layout.images))
     idx = _select(len(images), seq, notes)
     truth_kp = None
+    names = [f.name for f in image_files(layout.images)] if layout.images.is_dir() else [
+        f"{i}" for i in range(len(images))]  # fmt: skip
     if layout.keypoints is not None:
-        names = [f.name for f in image_files(layout.images)] if layout.images.is_dir() else [
-            f"{i}" for i in range(len(images))]  # fmt: skip
         truth_kp = read_keypoints_csv(layout.keypoints, names)[idx]
     images = images[idx]
     truth = None
@@ -470,7 +472,7 @@ def _frames_inputs(config: ExperimentConfig, model: Any) -> _FramesInputs:
                 f"frames need {idx.max() + 1}"
             )
         truth, n_clipped = _limited(truth_all[idx], model, f"truth {seq.truth_path}", seq)
-    return _FramesInputs(images, truth, n_clipped, notes, idx, truth_kp)
+    return _FramesInputs(images, truth, n_clipped, notes, frame_numbers(names)[idx], truth_kp)
 
 
 def check_sequence(config: ExperimentConfig) -> str:

@@ -19,6 +19,7 @@
 name: real_video
 object: {kind: hand, handedness: auto}
 motion_model: {source: shipped}
+# --8<-- [start:sequence]
 sequence:
   source: frames
   path: ../../../shared/data/real_video/ge2019_realworld
@@ -33,6 +34,7 @@ sequence:
     low_threshold: 0.04
     high_threshold: 0.1
     morph_radius: 2
+# --8<-- [end:sequence]
 seeds: [0, 1, 2]
 metrics: {lost_fraction: 0.1, lost_run: 10}
 methods:
@@ -63,3 +65,6 @@ methods:
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 12}}
     n_particles: 300
     ess_threshold: 1.0
+    # a smoothed estimate beside the filtered one (backward simulation over the sequence;
+    # its own generator, so the filtered results do not change)
+    smoother: {n_trajectories: 100}

@@ -359,11 +359,6 @@ def test_run_skips_keypoint_methods_and_scores_keypoints(clip_dir, tmp_path):
     assert seed0["mean_tip_error_px"] < 15.0  # a start at the truth, little motion
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="resume rewrites <method>/keypoints_2d.csv from the fresh runs only: the records "
-    "kept from frames.csv have no keypoints (RunFrames.from_columns), so their rows are lost",
-)
 def test_resume_keeps_the_keypoints_of_the_runs_it_keeps(clip_dir, tmp_path):
     data = _config(clip_dir, seeds=[0, 1])
     data["methods"][0]["n_particles"] = 12
