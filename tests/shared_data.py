@@ -1,5 +1,6 @@
-"""The shared CyberGlove data for tests: found beside the clone or through
-``$HANDSMC_SHARED_DATA``; missing, it skips the test, or fails it when ``CI=true``."""
+"""The shared data for tests (the CyberGlove recordings, the real video): found beside the
+clone or through ``$HANDSMC_SHARED_DATA`` / ``$HANDSMC_REAL_VIDEO``; missing, it skips the
+test, or fails it when ``CI=true``."""
 
 from __future__ import annotations
 
@@ -7,7 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from experiments.shared_data import SHARED_DATA_ENV, in_ci, shared_data_dir
+from experiments.shared_data import (
+    REAL_VIDEO_ENV,
+    SHARED_DATA_ENV,
+    in_ci,
+    real_video_dir,
+    shared_data_dir,
+)
 
 #: The file every test that reads the raw recordings needs.
 RAW_MARKER = "west_hogan_cyberglove"
@@ -27,6 +34,21 @@ def require_shared_data(needs: str = RAW_MARKER) -> Path:
             f"shared CyberGlove data not found: {path / needs} does not exist (set "
             f"{SHARED_DATA_ENV}, or put the shared folder beside the clone: ../shared/data/"
             "real_glove)"
+        )
+        if in_ci():
+            pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)
+        pytest.skip(msg)
+    return path
+
+
+def require_real_video() -> Path:
+    """The shared real-video folder; skips (or, on CI, fails) when its files are missing."""
+    path = real_video_dir()
+    if not (path / "frames" / "00000.jpg").is_file() or not (path / "keypoints_2d.csv").is_file():
+        msg = (
+            f"shared real video not found: {path} has no frames/00000.jpg and keypoints_2d.csv "
+            f"(set {REAL_VIDEO_ENV}, or put the shared folder beside the clone: "
+            "../shared/data/real_video/ge2019_realworld)"
         )
         if in_ci():
             pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)

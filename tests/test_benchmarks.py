@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.shared_data import require_shared_data
+from tests.shared_data import require_real_video, require_shared_data
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
@@ -117,3 +117,16 @@ def test_paper_comparison_quick(tmp_path, capsys):
     # resumable: a second run finds every run finished
     assert mod.main(["--quick", "--out", str(tmp_path / "sweep")]) == 0
     assert "0 runs executed now" in capsys.readouterr().out
+
+
+def test_real_video_quick(tmp_path):
+    data = require_real_video()
+    out = tmp_path / "real.json"
+    proc = _run("real_video.py", "--data", str(data), "--frames", "4", "--seeds", "1",
+                "--methods", "edges", "--no-docs", "--no-step", "--json", str(out),
+                "--out", str(tmp_path / "runs"))  # fmt: skip
+    assert "| edges |" in proc.stdout and "target edges.fps >= 5" in proc.stdout
+    figs = json.loads(out.read_text())
+    assert figs["frames"] == 4 and 150 < figs["hand_length_px"] < 250
+    assert 0 <= figs["edges.tracked_fraction"] <= 1 and figs["edges.keypoint_error_px"] > 0
+    assert figs["threshold_px"] == 0.1 * figs["hand_length_px"]

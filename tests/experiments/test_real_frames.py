@@ -20,7 +20,6 @@ from experiments.metrics import jitter_px, keypoint_errors_px
 from experiments.real_frames import frames_layout, read_keypoints_csv
 from experiments.scene import build_scene
 from experiments.sequences import load_sequence
-from experiments.shared_data import REAL_VIDEO_ENV, in_ci, real_video_dir
 from hand import (
     KEYPOINT_NAMES,
     ArticulatedModel,
@@ -33,6 +32,7 @@ from hand import (
 from hand.model.detector import MISSING_DETECTOR, MediaPipeHands, detector_available
 from hand.model.keypoints import TIP_KEYPOINTS
 from hand.model.synthetic import clutter_background
+from tests.shared_data import require_real_video
 
 HL, HB = 100.0, 48.0  # the rendered left hand's length and breadth, pixels
 T = 5
@@ -449,20 +449,6 @@ def test_jitter_against_hand_computed_values():
 # -- 5, 6. the shared real video and the detector --------------------------------------------
 
 
-def _real_video() -> Path:
-    path = real_video_dir()
-    if not (path / "frames" / "00000.jpg").is_file() or not (path / "keypoints_2d.csv").is_file():
-        msg = (
-            f"shared real video not found: {path} has no frames/00000.jpg and keypoints_2d.csv "
-            f"(set {REAL_VIDEO_ENV}, or put the shared folder beside the clone: "
-            "../shared/data/real_video/ge2019_realworld)"
-        )
-        if in_ci():
-            pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)
-        pytest.skip(msg)
-    return path
-
-
 def _csv_truth(path: Path, n: int) -> np.ndarray:
     with (path / "keypoints_2d.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -472,7 +458,7 @@ def _csv_truth(path: Path, n: int) -> np.ndarray:
 
 
 def test_shared_real_video_loads_and_fits():
-    path = _real_video()
+    path = require_real_video()
     data = _config(path)
     data["sequence"].update(n_frames=3, observation={})
     seq = load_sequence(config_from_dict(data))
@@ -484,7 +470,7 @@ def test_shared_real_video_loads_and_fits():
 
 @pytest.mark.skipif(not detector_available(), reason=MISSING_DETECTOR)
 def test_mediapipe_finds_the_real_hand():
-    path = _real_video()
+    path = require_real_video()
     frames = [iio.imread(path / "frames" / f"{t:05d}.jpg") for t in range(3)]
     detected = MediaPipeHands().detect(frames)
     assert detected.shape == (3, 21, 2)
