@@ -143,6 +143,17 @@ def targets(rows: dict[str, dict[str, Any]], hl: float) -> dict[str, bool | None
     return out
 
 
+def search_start_error(config: Any, truth: np.ndarray) -> dict[str, float]:
+    """How far ``init: search`` starts from the first frame's truth (no keypoints used)."""
+    seq = config.sequence.model_copy(update={"init": "search", "n_frames": 1, "detector": None})
+    scene = cached_scene(config.model_copy(update={"sequence": seq}))
+    s = scene.sequence
+    kp = model_keypoints(scene.model.project(s.initial_angles[None], s.initial_pose[None]))
+    every, tips = keypoint_errors_px(kp, truth[:1], TIP_KEYPOINTS)
+    return {"tip_error_px": float(tips[0]), "keypoint_error_px": float(every[0]),
+            "hand_length_px": scene.hand_length_px}  # fmt: skip
+
+
 def one_step_from_truth(scene: Any, config: Any, frames: range) -> dict[str, float]:
     """Why ``edges`` is lost: its filter started at the truth, one frame at a time.
 
@@ -294,6 +305,10 @@ def main(argv: list[str] | None = None) -> int:
           + "; ".join(result.notes + scene.sequence.notes))  # fmt: skip
     for k, v in met.items():
         print(f"  target {k}: {'met' if v else 'missed' if v is not None else 'not measured'}")
+    search = None
+    if not args.no_step and truth is not None:
+        search = search_start_error(config, truth)
+        print("init: search, first frame:", ", ".join(f"{k} {v:.1f}" for k, v in search.items()))
     step = None
     if "edges" in rows and not args.no_step and truth is not None:
         step = one_step_from_truth(scene, config, range(2, min(100, scene.sequence.n_frames), 4))
@@ -306,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     })  # fmt: skip
     if step is not None:
         figures.update({f"edges_from_truth.{k}": v for k, v in step.items()})
+    if search is not None:
+        figures.update({f"search_start.{k}": v for k, v in search.items()})
     if args.json:
         write_json(args.json, figures)
     if not args.no_docs:
@@ -318,6 +335,12 @@ def main(argv: list[str] | None = None) -> int:
             "the same way.", "", text, "",
             *[f"- target {k}: **{'met' if v else 'missed'}**" for k, v in met.items()
               if v is not None],
+            *([] if search is None else [
+                "", "`init: search` (no keypoints: silhouette moments, basis configurations and "
+                "named poses, refined by the likelihood; `object.hand_length` 160) starts "
+                f"{search['tip_error_px']:.1f} px from the true fingertips of frame 0 (keypoints "
+                f"{search['keypoint_error_px']:.1f} px), against the keypoint fit's "
+                f"{float(np.nanmean(scene.sequence.fit.residuals_px)):.1f} px."]),
             *([] if step is None else [
                 "", "`edges` started at the truth's fit of the previous frame, one frame "
                 "(frames 2, 6, ..., 98, the image terms alone): "

@@ -204,7 +204,10 @@ class SequenceConfig(StrictModel):
     ``init`` (frames only): ``pose`` starts from ``initial_pose``; ``keypoints`` fits the
     hand's proportions, handedness, similarity pose and joint angles to the first frame's
     2-D keypoints (from ``keypoints_path``, or from the detector when there is no ground
-    truth) and starts there (the methods then need ``pose: similarity``).
+    truth) and starts there; ``search`` finds the hand in the first frame without keypoints
+    (pose from the silhouette's moments, posture from the basis configurations, refined by
+    the edge and silhouette likelihood; ``object.hand_length`` sets the size at scale 1).
+    Both need ``pose: similarity`` in every method.
     """
 
     source: Literal["synthetic", "trajectory", "frames"] = "synthetic"
@@ -222,8 +225,10 @@ class SequenceConfig(StrictModel):
         default_factory=dict, description="parameters of the observation pipeline"
     )
     initial_pose: InitialPoseConfig | None = None
-    init: Literal["pose", "keypoints"] = Field(
-        "pose", description="frames: start from initial_pose, or fit the first frame's keypoints"
+    init: Literal["pose", "keypoints", "search"] = Field(
+        "pose",
+        description="frames: start from initial_pose, fit the first frame's keypoints, or "
+        "search the first frame (silhouette moments, basis configurations, likelihood)",
     )
     keypoints_path: str | None = Field(
         None,
@@ -256,7 +261,7 @@ class SequenceConfig(StrictModel):
                 if getattr(self, key) is not None:
                     raise ValueError(f"sequence.{key} applies to source 'frames' only")
             if self.init != "pose":
-                raise ValueError("sequence.init: keypoints applies to source 'frames' only")
+                raise ValueError(f"sequence.init: {self.init} applies to source 'frames' only")
         if self.source == "synthetic" and self.n_frames is None:
             raise ValueError("sequence.n_frames is required when sequence.source is 'synthetic'")
         return self
@@ -403,15 +408,15 @@ class ExperimentConfig(StrictModel):
 
     @model_validator(mode="after")
     def _start_fits_the_methods(self) -> ExperimentConfig:
-        if self.sequence.init == "keypoints":
+        if self.sequence.init in ("keypoints", "search"):
             bad = [m.name for m in self.methods if m.pose != "similarity"]
             if bad:
                 raise ValueError(
-                    "sequence.init 'keypoints' fits a rotation and scale: methods "
+                    f"sequence.init {self.sequence.init!r} finds a rotation and scale: methods "
                     f"{', '.join(bad)} need pose: similarity"
                 )
-        if self.object.handedness == "auto" and self.sequence.init != "keypoints":
-            raise ValueError("object.handedness 'auto' needs sequence.init: keypoints")
+        if self.object.handedness == "auto" and self.sequence.init == "pose":
+            raise ValueError("object.handedness 'auto' needs sequence.init: keypoints or search")
         return self
 
     def method(self, name: str) -> MethodConfig:

@@ -46,6 +46,7 @@ from hand.tracking.partitions import branch_partitions
 from hand.tracking.priors import GaussianAXPrior, GaussianScaleMixturePrior, ScaleMixturePrior
 from hand.tracking.proposals import ManifoldProposal, RandomSearchProposal
 from hand.tracking.silhouette import SilhouetteLikelihood
+from hand.tracking.silhouette_importance import SilhouetteImportance
 from hand.tracking.state_space import StateSpace
 
 __all__ = [
@@ -512,6 +513,29 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
     return edge_silhouette, EdgeSilhouetteParams
 
 
+def _silhouette_driven(
+    model: Any,
+    state_space: Any,
+    motion_model: Any,
+    fraction: float = 0.1,
+    sigma_translation_px: float = 15.0,
+    sigma_rotation_rad: float = 0.3,
+    sigma_log_scale: float = 0.15,
+    sigma_deg: float = 10.0,
+) -> Any:
+    """ICONDENSATION from the image alone: a ``fraction`` of the particles from the
+    silhouette's moments (pose) and the basis configurations (articulation), weighted by the
+    exact mixture (:class:`smc.ObservationDrivenProposal`,
+    :class:`hand.tracking.silhouette_importance.SilhouetteImportance`; ``pose: similarity``)."""
+    bases = motion_model.to_joint_angles(np.asarray(motion_model.bases, dtype=float))
+    importance = SilhouetteImportance(
+        model, state_space, bases, sigma_translation_px=sigma_translation_px,
+        sigma_rotation_rad=sigma_rotation_rad, sigma_log_scale=sigma_log_scale,
+        sigma_deg=sigma_deg,
+    )  # fmt: skip
+    return smc.ObservationDrivenProposal(importance, fraction)
+
+
 def _keypoint_driven(
     model: Any,
     state_space: Any,
@@ -563,6 +587,7 @@ def register_builtins(registry: Any) -> None:
     add("proposal", "manifold", _manifold)
     add("proposal", "random_search", _random_search_proposal)
     add("proposal", "keypoint_driven", _keypoint_driven)
+    add("proposal", "silhouette_driven", _silhouette_driven)
 
     add("likelihood", "edge", EdgeLikelihood)
     add("likelihood", "silhouette", SilhouetteLikelihood)

@@ -23,17 +23,24 @@ import csv
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from experiments.config import MethodConfig, SequenceConfig
 from experiments.errors import SequenceError
+from hand.model.cardboard import cardboard_hand
 from hand.model.detector import MISSING_DETECTOR, MediaPipeHands, detector_available
 from hand.model.keypoints import KEYPOINT_NAMES, keypoint_columns, model_keypoints
 from hand.model.kinematics import ArticulatedModel
 from hand.model.render import render_silhouettes
 from hand.model.skin import SkinColourModel
+from hand.tracking.combined import CombinedLikelihood
+from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.keypoint_fit import KeypointFit, fit_to_keypoints
+from hand.tracking.silhouette import SilhouetteLikelihood
+from hand.tracking.silhouette_importance import SilhouetteImportance
+from hand.tracking.state_space import StateSpace
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -47,6 +54,8 @@ __all__ = [
     "initial_fit",
     "learn_skin",
     "uses_keypoints",
+    "SearchStart",
+    "search_start",
 ]
 
 #: File suffixes read as frames from a ``frames`` folder.
@@ -54,6 +63,8 @@ IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".ti
 #: The keypoint truth file looked for beside a ``frames/`` folder.
 KEYPOINTS_FILE = "keypoints_2d.csv"
 _NUMBER = re.compile(r"(\d+)")
+#: :func:`search_start` keeps the scale within exp(+-0.5) of ``object.hand_length``.
+MAX_LOG_SCALE = 0.5
 
 
 def image_files(folder: Path) -> list[Path]:
@@ -233,3 +244,106 @@ def uses_keypoints(method: MethodConfig) -> bool:
     return method.likelihood.name == "edge_silhouette" and (
         float(method.likelihood.params.get("keypoints", 0.0)) > 0
     )
+
+
+@dataclass(frozen=True)
+class SearchStart:
+    """The hand found in a first frame by :func:`search_start`.
+
+    Attributes
+    ----------
+    handedness : str
+    angles : ndarray (20,)
+        Degrees.
+    pose : ndarray (4,)
+        ``[tx, ty, rotation_rad, scale]``.
+    log_likelihood : float
+        Of the edge and silhouette terms at the start.
+    """
+
+    handedness: str
+    angles: np.ndarray
+    pose: np.ndarray
+    log_likelihood: float
+
+
+def search_start(
+    observation: Any,
+    object_config: Any,
+    basis_angles: np.ndarray,
+    rng: np.random.Generator,
+    n_draws: int = 3000,
+    rounds: int = 4,
+    restarts: int = 3,
+) -> SearchStart:
+    """Find the hand in a frame without keypoints: silhouette moments, bases, likelihood.
+
+    Draws ``n_draws`` hypotheses from :class:`hand.tracking.silhouette_importance.
+    SilhouetteImportance` (pose from the silhouette's moments, articulation from the basis
+    configurations), scores them with the edge and silhouette likelihood, and refines the
+    best: ``rounds`` times, the best 5 % are perturbed with shrinking spreads and scored
+    again (an annealed search, Deutscher et al. 2000, without its weighting); the best of
+    ``restarts`` such searches is kept. With ``object.handedness: auto`` both sides are
+    searched and the better kept. ``basis_angles`` are the postures tried (the basis
+    configurations of the natural-motion model and the named poses).
+    """
+    sides = ("right", "left") if object_config.handedness == "auto" else (
+        object_config.handedness,)  # fmt: skip
+    best: SearchStart | None = None
+    for side in sides:
+        spec = cardboard_hand(object_config.hand_length, object_config.hand_breadth,
+                              handedness=side)  # fmt: skip
+        model = ArticulatedModel(spec)
+        space = StateSpace.joint_space(model.joint_names, pose="similarity")
+        # the size from object.hand_length, not the blob's area (a skin-coloured background
+        # or the forearm inflate it), and broad spreads: the likelihood sorts the draws
+        importance = SilhouetteImportance(
+            model, space, basis_angles, sigma_translation_px=0.25 * object_config.hand_length,
+            sigma_rotation_rad=0.4, sigma_log_scale=0.25, scale_from_area=False,
+        )  # fmt: skip
+        lik = CombinedLikelihood(
+            [(EdgeLikelihood(model, space), 1.0), (SilhouetteLikelihood(model, space), 1.0)]
+        )
+        for _ in range(restarts):
+            found = _anneal(importance, lik, model, space, observation, rng, n_draws, rounds)
+            found = SearchStart(side, *found)
+            if best is None or found.log_likelihood > best.log_likelihood:
+                best = found
+    assert best is not None
+    return best
+
+
+def _anneal(
+    importance: SilhouetteImportance,
+    lik: CombinedLikelihood,
+    model: ArticulatedModel,
+    space: StateSpace,
+    observation: Any,
+    rng: np.random.Generator,
+    n_draws: int,
+    rounds: int,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """One search of :func:`search_start`: ``(angles, pose, log_likelihood)``."""
+    draws = importance.sample(n_draws, observation, rng)
+    if draws is None:
+        raise SequenceError(
+            "sequence.init 'search': the first frame's silhouette is empty (check "
+            "sequence.observation on that frame, or start from keypoints)"
+        )
+    draws[:, 3] = np.clip(draws[:, 3], -MAX_LOG_SCALE, MAX_LOG_SCALE)
+    scores = lik.log_likelihood(draws, observation)
+    spread = np.concatenate([importance.pose_sd, importance.art_sd])
+    for r in range(rounds):
+        order = np.argsort(scores)[-max(1, n_draws // 20) :]
+        keep, kept_scores = draws[order], scores[order]
+        moved = keep[rng.integers(0, len(keep), n_draws)]
+        moved = moved + rng.standard_normal(moved.shape) * spread * 0.5 ** (r + 1)
+        moved[:, 4:] = np.clip(moved[:, 4:], model.lower, model.upper)
+        # the size stays within a factor 1.65 of object.hand_length: a silhouette of
+        # skin-coloured clutter otherwise pays the hand to grow over it
+        moved[:, 3] = np.clip(moved[:, 3], -MAX_LOG_SCALE, MAX_LOG_SCALE)
+        draws = np.vstack([keep, moved])
+        scores = np.concatenate([kept_scores, lik.log_likelihood(moved, observation)])
+    i = int(np.argmax(scores))
+    angles, pose = space.to_render(draws[i : i + 1])
+    return angles[0], pose[0], float(scores[i])

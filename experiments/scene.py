@@ -115,9 +115,11 @@ def build_scene(config: ExperimentConfig) -> Scene:
     # a synthetic sequence's generator loads the motion model (the process-wide one that
     # Scene.motion_model returns too); other sources never load it
     sequence = load_sequence(config, spec, model, lambda: load_motion_model(config))
-    if sequence.fit is not None:  # sequence.init: keypoints fitted the hand itself
-        spec = sequence.fit.spec()
-        model, hand_length = ArticulatedModel(spec), sequence.fit.hand_length
+    if sequence.spec is not None:  # the start fitted (or searched for) the hand itself
+        spec = sequence.spec
+        model = ArticulatedModel(spec)
+        if sequence.fit is not None:
+            hand_length = sequence.fit.hand_length
     return Scene(config, spec, model, float(hand_length), sequence)
 
 

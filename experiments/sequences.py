@@ -48,8 +48,10 @@ from experiments.real_frames import (
     initial_fit,
     learn_skin,
     read_keypoints_csv,
+    search_start,
 )
 from experiments.rendering import render_sequence
+from hand.model.cardboard import HAND_POSES, cardboard_hand
 from hand.model.kinematics import ArticulatedModel
 from hand.model.observation import ObservationPipeline
 from hand.motion.synthetic import generate_natural_motion
@@ -110,7 +112,10 @@ class FrameSequence:
         file name, else the position in the input).
     fit
         The :class:`hand.tracking.keypoint_fit.KeypointFit` of ``sequence.init:
-        keypoints`` (the object of every run), or ``None``.
+        keypoints``, or ``None``.
+    spec
+        The object a ``frames`` sequence's start was found for (the fitted or searched hand:
+        the object of every run), or ``None`` (the config's object).
     """
 
     name: str
@@ -127,6 +132,7 @@ class FrameSequence:
     detected_keypoints: np.ndarray | None = None
     frame_numbers: np.ndarray | None = None
     fit: Any = None
+    spec: Any = None
 
     @property
     def n_frames(self) -> int:
@@ -613,6 +619,33 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
             f"start fitted to the first frame's keypoints: {fit.handedness} hand, HL "
             f"{fit.hand_length:.0f} px, HB {fit.hand_breadth:.0f} px, RMS {fit.rms_px:.1f} px"
         )
+    elif seq.init == "search":
+        if config.object.kind != "hand":
+            raise SequenceError("sequence.init 'search' finds a hand: object.kind must be 'hand'")
+        first = {**seq.observation}
+        if first.get("segmentation") == "learned":  # nothing learned yet: the fixed skin box
+            first["segmentation"] = "skin"
+        try:
+            first_obs = ObservationPipeline(**first).process(inputs.images[0])
+        except (TypeError, ValueError) as err:
+            raise SequenceError(f"sequence.observation: {err}") from None
+        motion_model = load_motion_model(config)
+        bases = np.vstack([
+            motion_model.to_joint_angles(np.asarray(motion_model.bases, dtype=float)),
+            np.stack([HAND_POSES[name] for name in sorted(HAND_POSES)]),
+        ])  # fmt: skip
+        rng = np.random.default_rng(np.random.SeedSequence([seq.seed, 0x5EA2C4]))
+        found = search_start(first_obs, config.object, bases, rng)
+        model = ArticulatedModel(
+            cardboard_hand(config.object.hand_length, config.object.hand_breadth,
+                           handedness=found.handedness)  # fmt: skip
+        )
+        init_angles, init_pose = found.angles, found.pose
+        notes.append(
+            f"start found by search in the first frame: {found.handedness} hand at "
+            f"({found.pose[0]:.0f}, {found.pose[1]:.0f}) px, rotation "
+            f"{np.degrees(found.pose[2]):.0f} deg, scale {found.pose[3]:.2f}"
+        )
     else:
         assert seq.initial_pose is not None
         init_angles = _initial_angles(seq, tuple(model.joint_names))
@@ -635,5 +668,5 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         name, inputs.images, observations, inputs.truth, None, init_angles, init_pose,
         tuple(inputs.images.shape[1:3]), inputs.n_clipped, notes,
         truth_keypoints=inputs.truth_keypoints, detected_keypoints=detected,
-        frame_numbers=inputs.index, fit=fit,
+        frame_numbers=inputs.index, fit=fit, spec=model.spec,
     )  # fmt: skip

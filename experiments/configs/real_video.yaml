@@ -12,7 +12,8 @@
 # per frame at the median) and rotates the hand in the image: the dynamics are
 # heavy-tailed (the fused tracker's wide, with resets of each finger to the natural-motion
 # model).
-#   * edges: the paper's observation model (edges + silhouette) alone;
+#   * edges: the paper's observation model (edges + silhouette) alone; edges_recovery adds
+#     ICONDENSATION from the silhouette (no detector);
 #   * fused: the same, fused with MediaPipe Hands' keypoints (sequence.detector, an extra:
 #     pip install "handsmc[detector]"; skipped with a note where it is not installed)
 #     through a keypoint likelihood and a detector-driven proposal (ICONDENSATION).
@@ -46,6 +47,20 @@ methods:
       name: heavy_tailed
       params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0, sigma_translation_px: 6.0,
                sigma_rotation_rad: 0.06, sigma_log_scale: 0.02}
+    likelihood: {name: edge_silhouette, params: {temperature: 4.0, natural_prior: 4.0}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # the same, with ICONDENSATION recovery from the image alone: a tenth of the particles
+  # from the silhouette's moments (pose) and the basis configurations (posture)
+  - name: edges_recovery
+    state_space: joint
+    pose: similarity
+    prior:
+      name: heavy_tailed
+      params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0, sigma_translation_px: 6.0,
+               sigma_rotation_rad: 0.06, sigma_log_scale: 0.02}
+    proposal: {name: silhouette_driven, params: {fraction: 0.1}}
     likelihood: {name: edge_silhouette, params: {temperature: 4.0, natural_prior: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300

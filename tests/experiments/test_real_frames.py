@@ -477,3 +477,34 @@ def test_mediapipe_finds_the_real_hand():
     error = np.linalg.norm(detected - _csv_truth(path, 3), axis=-1)
     assert np.isfinite(error).all(), "MediaPipe found no hand in a frame"
     assert error.max() < 25.0, f"worst keypoint {error.max():.1f} px from the truth"
+
+
+# -- the search start and the silhouette-driven proposal ------------------------------------
+
+
+def test_init_search_finds_the_hand_without_keypoints(clip_dir, clip):
+    data = _config(clip_dir)
+    data["sequence"].update(init="search", observation={"segmentation": "skin"})
+    data["object"] = {"kind": "hand", "hand_length": HL, "handedness": "auto"}
+    scene = build_scene(config_from_dict(data))
+    seq = scene.sequence
+    start = model_keypoints(scene.model.project(seq.initial_angles[None],
+                                                seq.initial_pose[None]))[0]  # fmt: skip
+    tips = np.linalg.norm(start - clip[1][0], axis=1)[list(TIP_KEYPOINTS)].mean()
+    # the place, side and orientation are found; the posture only roughly (a search over
+    # the basis configurations, refined by the likelihood)
+    assert tips < 0.2 * HL
+    assert np.hypot(*(seq.initial_pose[:2] - [80.0, 90.0])) < 0.1 * HL
+    assert abs(seq.initial_pose[2] - 0.2) < 0.1 and abs(np.log(seq.initial_pose[3])) < 0.2
+    assert any("start found by search" in n and "left hand" in n for n in seq.notes)
+    # the same seed finds the same start
+    again = build_scene(config_from_dict(data)).sequence
+    np.testing.assert_array_equal(again.initial_pose, seq.initial_pose)
+
+
+def test_silhouette_driven_proposal_runs_in_a_config(clip_dir, tmp_path):
+    data = _config(clip_dir)
+    data["methods"][0]["proposal"] = {"name": "silhouette_driven", "params": {"fraction": 0.2}}
+    result = run_experiment(config_from_dict(data), tmp_path / "out", progress=False)
+    record = result.records[0]
+    assert record.ok and record.summary.mean_tip_error_px < 0.1 * HL
