@@ -60,6 +60,9 @@ PATH_FIELDS: tuple[str, ...] = (
     "sequence.truth_path",
 )
 
+#: Proposals that draw from the image (:mod:`smc.observation_driven`), by registered name.
+IMAGE_PROPOSALS: tuple[str, ...] = ("keypoint_driven", "silhouette_driven")
+
 _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
 
@@ -107,7 +110,7 @@ class ObjectConfig(StrictModel):
     handedness: Literal["right", "left", "auto"] = Field(
         "right",
         description="a right hand seen palm-on has its thumb on the image right; 'auto' "
-        "(sequence.init: keypoints only) takes the side that fits the keypoints better",
+        "(sequence.init: keypoints or search) takes the side that fits the first frame better",
     )
     path: str | None = Field(
         None, description="spec YAML when kind is 'spec' (package://hand/specs/<name>.yaml)"
@@ -216,7 +219,9 @@ class SequenceConfig(StrictModel):
     n_frames: int | None = Field(None, ge=1, description="synthetic length, or truncate to this")
     start_frame: int = Field(0, ge=0)
     stride: int = Field(1, ge=1, description="use every stride-th frame")
-    seed: int = Field(0, ge=0, description="seed of the synthetic motion generator")
+    seed: int = Field(
+        0, ge=0, description="seed of the synthetic motion generator and of init: search"
+    )
     generator: dict[str, Any] = Field(
         default_factory=dict, description="parameters of the synthetic motion generator"
     )
@@ -415,6 +420,20 @@ class ExperimentConfig(StrictModel):
                     f"sequence.init {self.sequence.init!r} finds a rotation and scale: methods "
                     f"{', '.join(bad)} need pose: similarity"
                 )
+        image_driven = [m.name for m in self.methods if m.proposal.name in IMAGE_PROPOSALS]
+        bad = [m.name for m in self.methods if m.name in image_driven and m.pose != "similarity"]
+        if bad:
+            raise ValueError(
+                f"methods {', '.join(bad)}: the keypoint- and silhouette-driven proposals "
+                "draw a rotation and scale, they need pose: similarity"
+            )
+        bad = [m.name for m in self.methods if m.name in image_driven
+               and m.update.name in ("partitioned", "annealed")]  # fmt: skip
+        if bad:
+            raise ValueError(
+                f"methods {', '.join(bad)}: an image-driven proposal does not factorise over "
+                "partitions; use update importance or tempered"
+            )
         if self.object.handedness == "auto" and self.sequence.init == "pose":
             raise ValueError("object.handedness 'auto' needs sequence.init: keypoints or search")
         return self

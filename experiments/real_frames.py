@@ -134,10 +134,10 @@ def read_keypoints_csv(path: str | Path, image_names: list[str]) -> np.ndarray:
     """
     p = Path(path)
     try:
-        with p.open(newline="", encoding="utf-8") as fh:
+        with p.open(newline="", encoding="utf-8-sig") as fh:  # -sig: a spreadsheet's BOM
             rows = list(csv.DictReader(fh))
             header = list(rows[0].keys()) if rows else []
-    except OSError as err:
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise SequenceError(f"keypoints {p}: cannot read ({err})") from None
     if not rows:
         raise SequenceError(f"keypoints {p}: no rows")
@@ -213,9 +213,13 @@ def initial_fit(
                 return fit_to_keypoints(kp[0], handedness=handedness)
             except ValueError as err:
                 raise SequenceError(f"sequence.init keypoints ({source}): {err}") from None
+    why = ""
+    if seq.detector is not None and not detector_available():
+        why = f"; sequence.detector is set but {MISSING_DETECTOR}"
     raise SequenceError(
         "sequence.init is 'keypoints' but the first frame has no keypoints (give a "
         f"{KEYPOINTS_FILE} with a row for it, sequence.keypoints_path, or a sequence.detector)"
+        + why
     )
 
 

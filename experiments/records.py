@@ -217,7 +217,10 @@ class RunFrames:
     def frames_columns(self) -> dict[str, np.ndarray]:
         """The columns of ``frames.csv``, in order."""
         cols: dict[str, np.ndarray] = {
-            "frame": np.arange(self.n_frames),
+            "frame": (
+                np.arange(self.n_frames) if self.frame_numbers is None
+                else np.asarray(self.frame_numbers, dtype=int)
+            ),  # fmt: skip
             "joint_error_deg": self.joint_error,
             "tip_error_px": self.tip_error,
             **({} if self.keypoint_error is None else {"keypoint_error_px": self.keypoint_error}),

@@ -588,6 +588,11 @@ def load_sequence(
     if seq.source == "frames":
         return _frames_sequence(config, model)
     angles, name, n_clipped, notes = _trajectory_inputs(config, model, motion)
+    if seq.observation.get("segmentation") == "learned":
+        raise SequenceError(
+            "sequence.observation segmentation 'learned' learns the skin from the start of a "
+            "'frames' sequence; rendered sources use 'skin', 'hsv', 'background' or 'otsu'"
+        )
     pipeline = ObservationPipeline(**seq.observation)
     r = seq.render
     start = r.start if r.start is not None else (r.width / 2.0, r.height / 2.0)
@@ -611,7 +616,9 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         notes.append(note)
     fit = None
     if seq.init == "keypoints":
-        handedness = config.object.handedness if config.object.kind == "hand" else "auto"
+        if config.object.kind != "hand":
+            raise SequenceError("sequence.init 'keypoints' fits a hand: object.kind must be 'hand'")
+        handedness = config.object.handedness
         fit = initial_fit(seq, inputs.truth_keypoints, detected, handedness)
         model = ArticulatedModel(fit.spec())
         init_angles, init_pose = fit.joint_angles.copy(), fit.pose.copy()

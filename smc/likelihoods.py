@@ -142,9 +142,15 @@ class ProductLikelihood:
                 raise TypeError(f"terms[{i}] must be a (likelihood, weight) pair") from None
             if not callable(getattr(lik, "log_likelihood", None)):
                 raise TypeError(f"terms[{i}] has no log_likelihood(states, observation) method")
+            try:
+                weight = float(weight)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"terms[{i}] weight must be a positive number, got {weight!r}"
+                ) from None
             if not (np.isfinite(weight) and weight > 0):
                 raise ValueError(f"terms[{i}] weight must be a positive number, got {weight}")
-            checked.append((lik, float(weight)))
+            checked.append((lik, weight))
         self.terms = checked
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:

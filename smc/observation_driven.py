@@ -75,7 +75,11 @@ class ObservationDrivenProposal:
                 "importance must have sample(n, observation, rng) and "
                 f"log_density(states, observation); got {type(importance).__name__}"
             )
-        if not (0.0 <= float(fraction) < 1.0):
+        try:
+            fraction = float(fraction)
+        except (TypeError, ValueError):
+            raise ValueError(f"fraction must be a number in [0, 1), got {fraction!r}") from None
+        if not (0.0 <= fraction < 1.0):
             raise ValueError(f"fraction must be in [0, 1), got {fraction}")
         self.importance = importance
         self.fraction = float(fraction)
@@ -115,6 +119,8 @@ class ObservationDrivenProposal:
         self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
     ) -> np.ndarray:
         """Pairwise ``log q(new[m] | parents[n], z)``, ``(M, N)``."""
+        if self.fraction == 0.0:
+            return prior.log_density(new, parents)
         log_g = self.importance.log_density(np.asarray(new, dtype=float), observation)
         log_p = prior.log_density(new, parents)
         return self._mix(log_p, None if log_g is None else np.asarray(log_g)[:, None])
@@ -123,5 +129,7 @@ class ObservationDrivenProposal:
         self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
     ) -> np.ndarray:
         """Paired ``log q(new[i] | parents[i], z)``, ``(N,)``."""
+        if self.fraction == 0.0:
+            return prior.log_density_paired(new, parents)
         log_g = self.importance.log_density(np.asarray(new, dtype=float), observation)
         return self._mix(prior.log_density_paired(new, parents), log_g)

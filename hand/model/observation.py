@@ -302,10 +302,10 @@ class ObservationPipeline:
             mask = ndi.binary_closing(mask, structure=disk, border_value=0)
         if self.fill_holes:
             mask = ndi.binary_fill_holes(mask)
-        if self.min_region > 1 and mask.any():
+        if (self.min_region > 1 or self.largest_region) and mask.any():
             lab, n = ndi.label(mask)
             sizes = np.bincount(lab.ravel())
-            keep = sizes >= self.min_region
+            keep = sizes >= max(self.min_region, 1)
             if self.largest_region:
                 keep &= sizes == sizes[1:].max()
             keep[0] = False

@@ -15,6 +15,7 @@ Examples
 --------
 >>> from hand.model.cardboard import cardboard_hand, named_pose
 >>> from hand.model.kinematics import ArticulatedModel
+from hand.model.spec import ArticulatedSpec
 >>> from hand.model.keypoints import model_keypoints
 >>> truth = ArticulatedModel(cardboard_hand(hand_length=180, handedness="left"))
 >>> kp = model_keypoints(truth.project(named_pose("open"), [128, 130, 0.2, 1.0]))[0]
@@ -34,6 +35,7 @@ from hand.model.cardboard import BREADTH_RATIO, DEFAULT_HAND_LENGTH, HAND_POSES,
 from hand.model.joints import JOINT_NAMES
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.model.kinematics import ArticulatedModel
+from hand.model.spec import ArticulatedSpec
 
 __all__ = ["KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS"]
 
@@ -72,7 +74,7 @@ class KeypointFit:
         r = self.residuals_px[np.isfinite(self.residuals_px)]
         return float(np.sqrt(np.mean(r**2)))
 
-    def spec(self):  # -> ArticulatedSpec
+    def spec(self) -> ArticulatedSpec:
         """The fitted hand's :class:`~hand.model.spec.ArticulatedSpec`."""
         return cardboard_hand(self.hand_length, self.hand_breadth, handedness=self.handedness)
 

@@ -114,6 +114,12 @@ class KeypointImportance:
         Spread of the global pose.
     max_rms_px : float
         A fit whose RMS keypoint residual exceeds this is not trusted (the frame is declined).
+
+    Notes
+    -----
+    One instance serves one run: each fit starts from the previous frame's (the filter's
+    plug-ins are built per run by :mod:`experiments`; build a new one for another run).
+    A frame with fewer than 6 detected keypoints is declined.
     """
 
     def __init__(
@@ -130,6 +136,16 @@ class KeypointImportance:
     ) -> None:
         if state_space.pose != "similarity":
             raise ValueError("KeypointImportance needs a state space with pose='similarity'")
+        sigmas = {
+            "sigma_deg": sigma_deg,
+            "sigma_translation_px": sigma_translation_px,
+            "sigma_rotation_rad": sigma_rotation_rad,
+            "sigma_log_scale": sigma_log_scale,
+            "max_rms_px": max_rms_px,
+        }
+        for name, value in sigmas.items():
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
         start = np.asarray(start, dtype=float)
         if start.shape != (state_space.dim,):
             raise ValueError(f"start must have shape ({state_space.dim},), got {start.shape}")
@@ -144,16 +160,21 @@ class KeypointImportance:
         sd[p:] = np.sqrt(np.diag(state_space.joint_covariance_to_articulation(joint_cov)))
         self.sd = sd
         self.max_rms_px = float(max_rms_px)
+        self._memo: tuple[Any, np.ndarray | None] | None = None  # (observation, state)
 
     def fitted_state(self, observation: Any) -> np.ndarray | None:
         """The state fitted to the observation's keypoints (memoised on the observation)."""
+        # memoised so that sample and log_density of one frame see the same fit: on the
+        # observation's cache, else here (the fit moves the next frame's start)
         cache = getattr(observation, "cache", None)
         key = ("KeypointImportance", id(self))
         if cache is not None and key in cache:
             return cache[key]
+        if cache is None and self._memo is not None and self._memo[0] is observation:
+            return self._memo[1]
         kp = _detected(observation)
         state = None
-        if kp is not None:
+        if kp is not None and np.isfinite(kp).all(axis=1).sum() >= 6:
             x, _, rms = fit_state_to_keypoints(self.model, kp, self._last)
             if rms <= self.max_rms_px:
                 self._last = x
@@ -161,6 +182,8 @@ class KeypointImportance:
                 state = self.state_space.from_render(x[None, 4:], pose)[0]
         if cache is not None:
             cache[key] = state
+        else:
+            self._memo = (observation, state)
         return state
 
     def sample(self, n: int, observation: Any, rng: np.random.Generator) -> np.ndarray | None:

@@ -6,13 +6,15 @@ detector, the image says where the skin blob is, how it is oriented and how larg
 
 * translation: the blob's centroid;
 * rotation: its principal axis (the eigenvector of the pixel covariance with the largest
-  eigenvalue), with both directions (fingers up or down the axis) as equal components;
+  eigenvalue), fingers up the axis, down it turning one way, and down it turning the other
+  way (``theta``, ``theta + pi``, ``theta - pi``) as equal components, so that a rotation
+  anywhere in ``(-3 pi / 2, 3 pi / 2)`` is within reach;
 * log scale: half the log of the blob's area over the model's area at scale 1 (open hand),
   or 0 (the model's own size) where the area says little;
 * articulation: one of the basis configurations of the natural-motion model (the paper's
   28), each an equal component.
 
-``g(x | z)`` is the equal mixture over the ``2 K`` (direction, basis) components of a
+``g(x | z)`` is the equal mixture over the ``3 K`` (direction, basis) components of a
 Gaussian in the pose around the moments' pose and a Gaussian in the articulation around the
 basis; its density is exact, so :class:`smc.ObservationDrivenProposal` keeps the filter
 consistent. The moments are crude (a forearm in the blob pulls the centroid towards the
@@ -122,7 +124,7 @@ class SilhouetteImportance:
         self.unit_area = float(silhouette_area(open_proj, (size, size))[0])
 
     def pose_means(self, observation: Any) -> np.ndarray | None:
-        """The two pose means ``(2, 4)`` (``[tx, ty, rotation, log_scale]``) or ``None``."""
+        """The three pose means ``(3, 4)`` (``[tx, ty, rotation, log_scale]``) or ``None``."""
         cache = getattr(observation, "cache", None)
         key = ("SilhouetteImportance", id(self))
         if cache is not None and key in cache:
@@ -132,7 +134,7 @@ class SilhouetteImportance:
         if moments is not None:
             cu, cv, rot, area = moments
             log_scale = 0.5 * np.log(area / self.unit_area) if self.scale_from_area else 0.0
-            means = np.array([[cu, cv, rot, log_scale], [cu, cv, rot + np.pi, log_scale]])
+            means = np.array([[cu, cv, rot + turn, log_scale] for turn in (0.0, np.pi, -np.pi)])
         if cache is not None:
             cache[key] = means
         return means
@@ -143,7 +145,7 @@ class SilhouetteImportance:
         if means is None:
             return None
         n = int(n)
-        direction = rng.integers(0, 2, n)
+        direction = rng.integers(0, len(means), n)
         basis = rng.integers(0, len(self.articulations), n)
         pose = means[direction] + rng.standard_normal((n, 4)) * self.pose_sd
         art = self.articulations[basis] + rng.standard_normal((n, self.art_sd.size)) * self.art_sd
@@ -162,7 +164,7 @@ class SilhouetteImportance:
             z = d / sd
             return -0.5 * (z**2).sum(axis=-1) - np.log(sd).sum() - 0.5 * sd.size * _LOG_2PI
 
-        lp = log_normal(pose[:, None, :] - means[None], self.pose_sd)  # (N, 2)
+        lp = log_normal(pose[:, None, :] - means[None], self.pose_sd)  # (N, 3)
         la = log_normal(art[:, None, :] - self.articulations[None], self.art_sd)  # (N, K)
         n_comp = means.shape[0] * self.articulations.shape[0]
         return logsumexp(lp, axis=1) + logsumexp(la, axis=1) - np.log(n_comp)

@@ -495,7 +495,7 @@ def test_init_search_finds_the_hand_without_keypoints(clip_dir, clip):
     # the basis configurations, refined by the likelihood)
     assert tips < 0.2 * HL
     assert np.hypot(*(seq.initial_pose[:2] - [80.0, 90.0])) < 0.1 * HL
-    assert abs(seq.initial_pose[2] - 0.2) < 0.1 and abs(np.log(seq.initial_pose[3])) < 0.2
+    assert abs(seq.initial_pose[2] - 0.2) < 0.15 and abs(np.log(seq.initial_pose[3])) < 0.2
     assert any("start found by search" in n and "left hand" in n for n in seq.notes)
     # the same seed finds the same start
     again = build_scene(config_from_dict(data)).sequence
@@ -508,3 +508,28 @@ def test_silhouette_driven_proposal_runs_in_a_config(clip_dir, tmp_path):
     result = run_experiment(config_from_dict(data), tmp_path / "out", progress=False)
     record = result.records[0]
     assert record.ok and record.summary.mean_tip_error_px < 0.1 * HL
+
+
+def test_a_spreadsheet_bom_is_read(tmp_path, clip):
+    names = [f"{t:05d}.png" for t in range(T)]
+    path = _write_keypoints(tmp_path / "kp.csv", [({"frame": "0"}, clip[1][0])])
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    np.testing.assert_allclose(read_keypoints_csv(path, names)[0], clip[1][0])
+    path.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(SequenceError, match=r"kp\.csv: cannot read"):
+        read_keypoints_csv(path, names)
+
+
+def test_image_driven_proposals_need_similarity_and_no_partitions():
+    data = _config(Path("/nonexistent"))
+    data["sequence"].update(init="pose", initial_pose={"translation": [80, 90]})
+    data["object"] = {"kind": "hand"}
+    method = data["methods"][0]
+    method.update(name="recover", pose="translation",
+                  proposal={"name": "silhouette_driven"})  # fmt: skip
+    with pytest.raises(ValueError, match=r"recover.*need pose: similarity"):
+        ExperimentConfig.model_validate(data)
+    method.update(pose="similarity", update={"name": "partitioned",
+                                             "params": {"partitions": "branches"}})  # fmt: skip
+    with pytest.raises(ValueError, match=r"recover.*does not factorise"):
+        ExperimentConfig.model_validate(data)

@@ -135,3 +135,31 @@ def test_learned_skin_segments_the_hand_against_a_skin_like_background():
     assert learned.edges[far].sum() == 0 < fixed.edges[far].sum()
     with pytest.raises(ValueError, match="skin_model"):
         ObservationPipeline(segmentation="learned")
+
+
+def test_largest_region_does_not_depend_on_min_region():
+    mask_image = np.zeros((40, 40, 3))
+    mask_image[5:15, 5:15] = (0.85, 0.6, 0.5)
+    mask_image[20:38, 20:38] = (0.85, 0.6, 0.5)
+    for min_region in (0, 1, 30):
+        obs = ObservationPipeline(largest_region=True, min_region=min_region,
+                                  morph_radius=0).process(mask_image)  # fmt: skip
+        assert obs.silhouette.sum() == 18 * 18
+
+
+def test_keypoint_importance_without_a_cache_fits_once_per_frame():
+    model, angles, pose, kp = _truth()
+    space = StateSpace.joint_space(model.joint_names, pose="similarity")
+    start = space.from_render(named_pose("open")[None], pose[None])[0]
+    imp = KeypointImportance(model, space, start)
+
+    class Bare:  # an observation without a cache
+        keypoints = kp
+
+    frame = Bare()
+    draws = imp.sample(3, frame, np.random.default_rng(0))
+    first = imp.fitted_state(frame)
+    assert imp.fitted_state(frame) is first  # not refitted from the moved start
+    assert imp.log_density(draws, frame).shape == (3,)
+    with pytest.raises(ValueError, match="sigma_deg"):
+        KeypointImportance(model, space, start, sigma_deg=0.0)

@@ -24,8 +24,9 @@ def test_moments_give_the_rotation_and_scale_of_an_open_hand():
     model, space, obs, bases = _setup()
     imp = SilhouetteImportance(model, space, bases)
     means = imp.pose_means(obs)
-    assert means.shape == (2, 4)
+    assert means.shape == (3, 4)
     assert abs(means[0, 2] - 0.35) < 0.05 and abs(means[1, 2] - (0.35 + np.pi)) < 0.05
+    assert abs(means[2, 2] - (0.35 - np.pi)) < 0.05
     assert abs(means[0, 3] - np.log(1.2)) < 0.02  # area grows with the square of the scale
     assert np.hypot(means[0, 0] - 120, means[0, 1] - 110) < 0.15 * 120 * 1.2
     assert silhouette_moments(np.zeros((9, 9), bool)) is None
@@ -39,15 +40,15 @@ def test_density_is_the_explicit_mixture_and_samples_follow_it():
     means = imp.pose_means(obs)
     cov = np.diag(np.concatenate([imp.pose_sd, imp.art_sd]) ** 2)
     dens = np.zeros(len(x))
-    for d in range(2):
+    for d in range(3):
         for k in range(len(bases)):
             mean = np.concatenate([means[d], imp.articulations[k]])
-            dens += multivariate_normal(mean, cov).pdf(x) / (2 * len(bases))
+            dens += multivariate_normal(mean, cov).pdf(x) / (3 * len(bases))
     np.testing.assert_allclose(imp.log_density(x, obs), np.log(dens), rtol=1e-9)
     draws = imp.sample(6000, obs, rng)
-    # half the draws point each way along the axis; a third sit at each basis
-    up = np.abs(draws[:, 2] - means[0, 2]) < np.abs(draws[:, 2] - means[1, 2])
-    assert abs(up.mean() - 0.5) < 0.03
+    # a third of the draws at each direction; a third at each basis
+    nearest = np.argmin(np.abs(draws[:, 2, None] - means[None, :, 2]), axis=1)
+    assert np.all(np.abs(np.bincount(nearest, minlength=3) / len(draws) - 1 / 3) < 0.03)
     fist = np.abs(draws[:, 4:] - imp.articulations[1]).max(axis=1) < 40
     assert abs(fist.mean() - 1 / 3) < 0.03
 
