@@ -66,8 +66,11 @@ methods:
     n_particles: 300
     ess_threshold: 1.0
   # edges and silhouette fused with the detector's keypoints. On real frames the image terms
-  # mislead (docs/results.md), so they enter with a high temperature; the keypoint term is
-  # sharp, so the tempered update needs more stages to meet it without degenerating.
+  # mislead (docs/results.md), so they enter with a high temperature, and the keypoint term
+  # with weight 5 (tuning runs, first 120 frames, 2 seeds: mean fingertip error 11.0 px at
+  # weight 3, 10.2 at 5, no better at 8 or 12; weight 1 gave 14.2 px on the first 100
+  # frames); it is sharp, so the tempered update needs more stages to meet it without
+  # degenerating (4 -> 12 stages: lost at frame 15 -> held on the first 100 frames).
   - name: fused
     state_space: joint
     pose: similarity
@@ -76,7 +79,9 @@ methods:
       params: {sigma_deg: 8.0, tail_prob: 0.1, tail_scale: 4.0, reset_prob: 0.05,
                sigma_translation_px: 8.0, sigma_rotation_rad: 0.12, sigma_log_scale: 0.02}
     proposal: {name: keypoint_driven, params: {fraction: 0.3}}
-    likelihood: {name: edge_silhouette, params: {temperature: 64.0, keypoints: 1.0}}
+    likelihood:
+      name: edge_silhouette
+      params: {temperature: 64.0, keypoints: 5.0, keypoint_dof: 10.0}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 12}}
     n_particles: 300
     ess_threshold: 1.0
