@@ -162,6 +162,16 @@ def _label(frame: np.ndarray, lines: Sequence[str], size: int = 12) -> np.ndarra
     return np.concatenate([np.asarray(banner), frame], axis=0)
 
 
+def _dots(frame: np.ndarray, points: np.ndarray, radius: float = 2.5) -> np.ndarray:
+    """``frame`` with a red dot at every finite ``(u, v)`` of ``points``."""
+    out = np.array(frame, copy=True)
+    for u, v in np.asarray(points, dtype=float):
+        if np.isfinite(u) and np.isfinite(v):
+            rr, cc = draw.disk((v, u), radius, shape=out.shape[:2])
+            out[rr, cc, :3] = (255, 0, 0)
+    return out
+
+
 def write_overlay_gifs(
     out_dir: Path,
     scene: Scene,
@@ -199,7 +209,12 @@ def write_overlay_gifs(
     has_truth = seq.truth_angles is not None and seq.truth_pose is not None
     truth_a = seq.truth_angles[idx] if has_truth else None
     truth_p = seq.truth_pose[idx] if has_truth else None
-    legend = "fill: truth, outline: estimate" if has_truth else "outline: estimate (no truth)"
+    truth_kp = None if has_truth or seq.truth_keypoints is None else seq.truth_keypoints[idx]
+    legend = (
+        "fill: truth, outline: estimate" if has_truth
+        else "dots: true keypoints, outline: estimate" if truth_kp is not None
+        else "outline: estimate (no truth)"
+    )  # fmt: skip
     written = []
     for kind, method in picks.items():
         runs = sorted(
@@ -215,6 +230,8 @@ def write_overlay_gifs(
             model, images, np.asarray(run.estimate_angles)[idx],
             np.asarray(run.estimate_pose)[idx], truth_a, truth_p,
         )  # fmt: skip
+        if truth_kp is not None:  # real frames: the keypoint truth as dots
+            frames = [_dots(f, kp) for f, kp in zip(frames, truth_kp, strict=True)]
         tip = np.asarray(run.tip_error)[idx]
         labelled = []
         for i, t in enumerate(idx):

@@ -370,6 +370,12 @@ def run_experiment(
         "seeds": config.seeds,
     }
     overlays: dict[str, str] = {}
+    seq = scene.sequence
+    truth_legend = (
+        "Fill: truth" if seq.truth_angles is not None and seq.truth_pose is not None
+        else "Red dots: true keypoints" if seq.truth_keypoints is not None
+        else "No truth"
+    )  # fmt: skip
     if config.output.animation:
         methods = method_summaries(records)
         ranked = ranked_methods(methods)
@@ -390,7 +396,7 @@ def run_experiment(
             err = (methods[m]["aggregate"] or {}).get("mean_tip_error_px")
             extra = f", {err:.1f} px" if err is not None else ""
             overlays[gif.name] = (
-                f"{captions[kind]}: `{m}`{extra}. Fill: truth; outline: estimate "
+                f"{captions[kind]}: `{m}`{extra}. {truth_legend}; outline: estimate "
                 "(front faces green, back red)."
             )
     summary, table = write_run_report(
