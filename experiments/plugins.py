@@ -70,14 +70,10 @@ def pose_sigmas(
     state_space: Any, translation_px: float, rotation_rad: float, log_scale: float
 ) -> np.ndarray | None:
     """Per-column pose sigmas for the state space's pose (``None`` when it has no pose)."""
-    sig = {"translation": [translation_px] * 2, "similarity": [translation_px] * 2
-           + [rotation_rad, log_scale]}.get(state_space.pose)  # fmt: skip
-    if sig is None:
+    if state_space.pose_dim == 0:
         return None
-    s = np.asarray(sig, dtype=float)
-    if not np.all(s > 0):
-        raise ValueError(f"pose sigmas must be positive, got {s.tolist()}")
-    return s
+    p = state_space.pose_dim
+    return state_space.state_sigmas(1.0, translation_px, rotation_rad, log_scale)[:p]
 
 
 def _pose_cov(state_space: Any, t: float, r: float, ls: float) -> np.ndarray | None:
@@ -297,11 +293,9 @@ def _heavy_tailed(
     """
 
     p = state_space.pose_dim
-    sig = np.empty(state_space.dim)
-    sig[p:] = np.sqrt(np.diag(articulation_cov(state_space, sigma_deg)))
-    ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
-    if ps is not None:
-        sig[:p] = ps
+    sig = state_space.state_sigmas(
+        sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+    )
     if off_subspace_sigma_deg is not None:
         if state_space.kind != "joint":
             raise ValueError("off_subspace_sigma_deg needs state_space: joint")

@@ -11,8 +11,8 @@ Examples
 >>> from experiments.shared_data import shared_data_dir, repository_root
 >>> shared_data_dir(environ={}) == repository_root().parent / "shared" / "data" / "real_glove"
 True
->>> str(shared_data_dir(environ={"HANDSMC_SHARED_DATA": "/data/glove"}))
-'/data/glove'
+>>> str(shared_data_dir(environ={"HANDSMC_SHARED_DATA": "my-glove-data"}))
+'my-glove-data'
 """
 
 from __future__ import annotations
@@ -121,7 +121,8 @@ def display_path(path: str | Path, environ: Mapping[str, str] | None = None) -> 
     >>> from experiments.shared_data import display_path, repository_root
     >>> display_path(repository_root().parent / "shared" / "data" / "real_glove", environ={})
     '../shared/data/real_glove'
-    >>> display_path("/home/someone/data/real_glove", environ={})
+    >>> elsewhere = Path.home().parent / "someone" / "data" / "real_glove"  # outside the clone
+    >>> display_path(elsewhere, environ={})
     '.../data/real_glove'
     """
     env = os.environ if environ is None else environ

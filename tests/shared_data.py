@@ -20,6 +20,13 @@ from experiments.shared_data import (
 RAW_MARKER = "west_hogan_cyberglove"
 
 
+def _missing(msg: str) -> None:
+    """Skip the test, or fail it when ``CI=true``."""
+    if in_ci():
+        pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)
+    pytest.skip(msg)
+
+
 def require_shared_data(needs: str = RAW_MARKER) -> Path:
     """The shared data folder; skips (or, on CI, fails) when ``<folder>/<needs>`` is missing.
 
@@ -30,14 +37,11 @@ def require_shared_data(needs: str = RAW_MARKER) -> Path:
     """
     path = shared_data_dir()
     if not (path / needs).exists():
-        msg = (
+        _missing(
             f"shared CyberGlove data not found: {path / needs} does not exist (set "
             f"{SHARED_DATA_ENV}, or put the shared folder beside the clone: ../shared/data/"
             "real_glove)"
         )
-        if in_ci():
-            pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)
-        pytest.skip(msg)
     return path
 
 
@@ -45,12 +49,9 @@ def require_real_video() -> Path:
     """The shared real-video folder; skips (or, on CI, fails) when its files are missing."""
     path = real_video_dir()
     if not (path / "frames" / "00000.jpg").is_file() or not (path / "keypoints_2d.csv").is_file():
-        msg = (
+        _missing(
             f"shared real video not found: {path} has no frames/00000.jpg and keypoints_2d.csv "
             f"(set {REAL_VIDEO_ENV}, or put the shared folder beside the clone: "
             "../shared/data/real_video/ge2019_realworld)"
         )
-        if in_ci():
-            pytest.fail(f"{msg}; CI=true, so missing data fails instead of skipping", False)
-        pytest.skip(msg)
     return path

@@ -33,13 +33,14 @@ def test_missing_data_skips_locally_and_fails_on_ci(monkeypatch, tmp_path):
     assert require_shared_data() == tmp_path / "nowhere"
 
 
-def test_no_test_or_benchmark_hard_codes_a_machine_path():
+def test_nothing_hard_codes_this_machines_shared_folder():
+    # the absolute path of the shared folder on the machine running the test, whatever it is
+    machine_path = str((ROOT.parent / "shared").resolve())
     offenders = []
-    for folder in ("tests", "benchmarks"):
-        for path in (ROOT / folder).rglob("*.py"):
-            if (
-                "/work/shared" in path.read_text(encoding="utf-8")
-                and path.name != Path(__file__).name
+    for folder in ("tests", "benchmarks", "experiments", "hand", "smc", "docs"):
+        for path in (ROOT / folder).rglob("*"):
+            if path.suffix in (".py", ".md", ".yaml") and machine_path in path.read_text(
+                encoding="utf-8"
             ):
                 offenders.append(str(path.relative_to(ROOT)))
     assert not offenders, offenders

@@ -31,6 +31,8 @@ Examples
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from hand.model.joints import FINGERS
@@ -55,25 +57,20 @@ def keypoint_columns() -> list[str]:
     return [f"{name}_{axis}" for name in KEYPOINT_NAMES for axis in ("u", "v")]
 
 
-def _link_rows(link_names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Per keypoint (after the wrist): the link index and whether its tip (1) or base (0)."""
-    try:
-        index = {name: i for i, name in enumerate(link_names)}
-        links, tips = [], []
-        for f in FINGERS:
-            segs = _SEGMENTS[f]
-            for seg in segs:
-                links.append(index[f"{f}_{seg}"])
-                tips.append(0)
-            links.append(index[f"{f}_{segs[-1]}"])
-            tips.append(1)
-        index["palm"]
-    except KeyError as exc:
+@lru_cache(maxsize=8)
+def _link_rows(link_names: tuple[str, ...]) -> tuple[int, np.ndarray, np.ndarray]:
+    """The palm's link index and, per keypoint after the wrist, the link index and whether
+    its tip (True) or its base (False)."""
+    names = ["palm"] + [f"{f}_{s}" for f in FINGERS for s in (*_SEGMENTS[f], _SEGMENTS[f][-1])]
+    missing = [n for n in dict.fromkeys(names) if n not in link_names]
+    if missing:
         raise ValueError(
-            f"the projection has no link {exc.args[0]!r}: keypoints need the cardboard hand's "
+            f"the projection has no link {missing[0]!r}: keypoints need the cardboard hand's "
             "links (palm and <digit>_<segment>)"
-        ) from None
-    return np.asarray(links), np.asarray(tips, dtype=bool)
+        )
+    rows = np.array([link_names.index(n) for n in names[1:]])
+    tips = np.arange(len(rows)) % 4 == 3  # four points per digit, the last its tip
+    return link_names.index("palm"), rows, tips
 
 
 def model_keypoints(projection: Projection) -> np.ndarray:
@@ -89,8 +86,7 @@ def model_keypoints(projection: Projection) -> np.ndarray:
     ndarray, shape (N, 21, 2)
         In :data:`KEYPOINT_NAMES` order.
     """
-    links, tips = _link_rows(projection.link_names)
-    palm = projection.link_names.index("palm")
+    palm, links, tips = _link_rows(tuple(projection.link_names))
     base = np.asarray(projection.base)
     tip = np.asarray(projection.tip)
     quads = np.asarray(projection.quads)

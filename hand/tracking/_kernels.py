@@ -436,6 +436,13 @@ def response_direct_kernel(edges_padded, pad, tap_off, tap_weight, tap_n, o, py,
 
 # ----------------------------------------------------------------------------- silhouette
 @_jit
+def _corners(quads, p, l):
+    """The four corners of patch ``l`` of hypothesis ``p``, as eight scalars."""
+    q = quads[p, l]
+    return q[0, 0], q[0, 1], q[1, 0], q[1, 1], q[2, 0], q[2, 1], q[3, 0], q[3, 1]
+
+
+@_jit
 def _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3):
     """The area element ``det dP/d(u, v)`` at the corners (0,0), (0,1), (1,1), (1,0)."""
     du0x, du0y = x3 - x0, y3 - y0  # dP/du at v = 0 and v = 1
@@ -465,18 +472,7 @@ def quadrature_kernel(quads, w_point):
     inv_g = 1.0 / n_g
     for p in range(n):
         for l in range(n_links):
-            x0, y0, x1, y1 = (
-                quads[p, l, 0, 0],
-                quads[p, l, 0, 1],
-                quads[p, l, 1, 0],
-                quads[p, l, 1, 1],
-            )
-            x2, y2, x3, y3 = (
-                quads[p, l, 2, 0],
-                quads[p, l, 2, 1],
-                quads[p, l, 3, 0],
-                quads[p, l, 3, 1],
-            )
+            x0, y0, x1, y1, x2, y2, x3, y3 = _corners(quads, p, l)
             det0, det1, det2, det3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
             for g in range(n_g):
                 w0, w1, w2, w3 = w_point[g, 0], w_point[g, 1], w_point[g, 2], w_point[g, 3]
@@ -501,18 +497,7 @@ def silhouette_kernel(quads, occluded, w_point, img, h, w):
     inv_g = 1.0 / n_g
     for p in range(n):
         for l in range(n_links):
-            x0, y0, x1, y1 = (
-                quads[p, l, 0, 0],
-                quads[p, l, 0, 1],
-                quads[p, l, 1, 0],
-                quads[p, l, 1, 1],
-            )
-            x2, y2, x3, y3 = (
-                quads[p, l, 2, 0],
-                quads[p, l, 2, 1],
-                quads[p, l, 3, 0],
-                quads[p, l, 3, 1],
-            )
+            x0, y0, x1, y1, x2, y2, x3, y3 = _corners(quads, p, l)
             det0, det1, det2, det3 = _corner_dets(x0, y0, x1, y1, x2, y2, x3, y3)
             area_sum = 0.0
             overlap_sum = 0.0

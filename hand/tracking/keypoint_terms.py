@@ -136,16 +136,11 @@ class KeypointImportance:
     ) -> None:
         if state_space.pose != "similarity":
             raise ValueError("KeypointImportance needs a state space with pose='similarity'")
-        sigmas = {
-            "sigma_deg": sigma_deg,
-            "sigma_translation_px": sigma_translation_px,
-            "sigma_rotation_rad": sigma_rotation_rad,
-            "sigma_log_scale": sigma_log_scale,
-            "max_rms_px": max_rms_px,
-        }
-        for name, value in sigmas.items():
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (isinstance(max_rms_px, int | float) and max_rms_px > 0):
+            raise ValueError(f"max_rms_px must be a positive number, got {max_rms_px!r}")
+        self.sd = state_space.state_sigmas(
+            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        )
         start = np.asarray(start, dtype=float)
         if start.shape != (state_space.dim,):
             raise ValueError(f"start must have shape ({state_space.dim},), got {start.shape}")
@@ -153,24 +148,14 @@ class KeypointImportance:
         self.state_space = state_space
         angles, pose = state_space.to_render(start[None])
         self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], angles[0]])
-        sd = np.empty(state_space.dim)
-        p = state_space.pose_dim
-        sd[:p] = (sigma_translation_px, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
-        joint_cov = np.eye(state_space.n_joints) * sigma_deg**2
-        sd[p:] = np.sqrt(np.diag(state_space.joint_covariance_to_articulation(joint_cov)))
-        self.sd = sd
         self.max_rms_px = float(max_rms_px)
         self._memo: tuple[Any, np.ndarray | None] | None = None  # (observation, state)
 
     def fitted_state(self, observation: Any) -> np.ndarray | None:
-        """The state fitted to the observation's keypoints (memoised on the observation)."""
-        # memoised so that sample and log_density of one frame see the same fit: on the
-        # observation's cache, else here (the fit moves the next frame's start)
-        cache = getattr(observation, "cache", None)
-        key = ("KeypointImportance", id(self))
-        if cache is not None and key in cache:
-            return cache[key]
-        if cache is None and self._memo is not None and self._memo[0] is observation:
+        """The state fitted to the observation's keypoints (memoised per frame)."""
+        # memoised per frame, so that sample and log_density see the same fit (a fit moves
+        # the next frame's start)
+        if self._memo is not None and self._memo[0] is observation:
             return self._memo[1]
         kp = _detected(observation)
         state = None
@@ -180,10 +165,7 @@ class KeypointImportance:
                 self._last = x
                 pose = np.array([[x[0], x[1], x[2], np.exp(x[3])]])
                 state = self.state_space.from_render(x[None, 4:], pose)[0]
-        if cache is not None:
-            cache[key] = state
-        else:
-            self._memo = (observation, state)
+        self._memo = (observation, state)
         return state
 
     def sample(self, n: int, observation: Any, rng: np.random.Generator) -> np.ndarray | None:

@@ -11,6 +11,23 @@ from smc.logmath import log_sum_exp
 from smc.updates.base import check_partitions_in_range, validate_partitions
 from smc.weighting import default_block_size, in_row_blocks
 
+
+def checked_drift_and_pose_cov(
+    state_space: StateSpace, A: np.ndarray | None, pose_cov: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The articulation drift ``A`` (identity by default) and the pose covariance, checked
+    against the state space (shared by the AX prior and the manifold proposal)."""
+    art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
+    drift = np.eye(art_dim) if A is None else np.asarray(A, dtype=float)
+    if drift.shape != (art_dim, art_dim) or not np.all(np.isfinite(drift)):
+        raise ValueError(
+            f"A must be a finite ({art_dim}, {art_dim}) matrix, got shape {drift.shape}"
+        )
+    if pose_dim and pose_cov is None:
+        raise ValueError(f"pose_cov is required: the state space has a {pose_dim}-D pose")
+    pose = check_covariance(np.zeros((0, 0)) if pose_dim == 0 else pose_cov, "pose_cov", pose_dim)
+    return drift, pose
+
 __all__ = ["GaussianAXPrior", "GaussianScaleMixturePrior", "ScaleMixturePrior"]
 
 
@@ -83,16 +100,7 @@ class GaussianAXPrior(_StatePrior):
         art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
         self.cov = check_covariance(cov, "cov (Sigma_2)", art_dim)
         #: ``(k, k)`` drift of the articulation (the paper's ``A``; keyword ``A``).
-        self.drift = np.eye(art_dim) if A is None else np.asarray(A, dtype=float)
-        if self.drift.shape != (art_dim, art_dim) or not np.all(np.isfinite(self.drift)):
-            raise ValueError(
-                f"A must be a finite ({art_dim}, {art_dim}) matrix, got shape {self.drift.shape}"
-            )
-        if pose_dim and pose_cov is None:
-            raise ValueError(f"pose_cov is required: the state space has a {pose_dim}-D pose")
-        self.pose_cov = check_covariance(
-            np.zeros((0, 0)) if pose_dim == 0 else pose_cov, "pose_cov", pose_dim
-        )
+        self.drift, self.pose_cov = checked_drift_and_pose_cov(state_space, A, pose_cov)
         self.offset = np.zeros(art_dim) if offset is None else np.asarray(offset, dtype=float)
         if self.offset.shape != (art_dim,):
             raise ValueError(f"offset must have shape ({art_dim},), got {self.offset.shape}")

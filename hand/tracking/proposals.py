@@ -41,6 +41,7 @@ import numpy as np
 from scipy.special import logsumexp
 
 from hand.motion.manifolds import nearest_manifold
+from hand.tracking.priors import checked_drift_and_pose_cov
 from hand.tracking.state_space import StateSpace
 from smc.gaussian import GaussianKernel, check_covariance, covariance_from_sigmas, sq_dist
 from smc.logmath import log_add_exp
@@ -113,7 +114,7 @@ class ManifoldProposal:
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
         self.state_space = state_space
-        art_dim, pose_dim = state_space.articulation_dim, state_space.pose_dim
+        art_dim = state_space.articulation_dim
         bases = np.asarray(bases, dtype=float)
         if (bases.ndim != 2 or bases.shape[1] != art_dim or bases.shape[0] < 2
                 or not np.all(np.isfinite(bases))):  # fmt: skip
@@ -127,16 +128,7 @@ class ManifoldProposal:
         self.sigma = float(sigma)
         self.cov = check_covariance(cov, "cov (Sigma_1)", art_dim)
         #: ``(k, k)`` drift of the articulation (the paper's ``A``; keyword ``A``).
-        self.drift = np.eye(art_dim) if A is None else np.asarray(A, dtype=float)
-        if self.drift.shape != (art_dim, art_dim) or not np.all(np.isfinite(self.drift)):
-            raise ValueError(
-                f"A must be a finite ({art_dim}, {art_dim}) matrix, got shape {self.drift.shape}"
-            )
-        if pose_dim and pose_cov is None:
-            raise ValueError(f"pose_cov is required: the state space has a {pose_dim}-D pose")
-        self.pose_cov = check_covariance(
-            np.zeros((0, 0)) if pose_dim == 0 else pose_cov, "pose_cov", pose_dim
-        )
+        self.drift, self.pose_cov = checked_drift_and_pose_cov(state_space, A, pose_cov)
         if not 0.0 <= defensive_fraction < 1.0:
             raise ValueError(f"defensive_fraction must be in [0, 1), got {defensive_fraction}")
         self.defensive_fraction = float(defensive_fraction)

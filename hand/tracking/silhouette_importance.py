@@ -99,24 +99,15 @@ class SilhouetteImportance:
         bases = np.asarray(basis_angles, dtype=float)
         if bases.ndim != 2 or bases.shape[1] != len(JOINT_NAMES) or len(bases) < 1:
             raise ValueError(f"basis_angles must be (K, {len(JOINT_NAMES)}), got {bases.shape}")
-        sigmas = {
-            "sigma_translation_px": sigma_translation_px,
-            "sigma_rotation_rad": sigma_rotation_rad,
-            "sigma_log_scale": sigma_log_scale,
-            "sigma_deg": sigma_deg,
-        }
-        for name, value in sigmas.items():
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value}")
+        sd = state_space.state_sigmas(
+            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        )
+        self.pose_sd, self.art_sd = sd[:4], sd[4:]
         self.model = model
         self.state_space = state_space
         self.scale_from_area = bool(scale_from_area)
         self.articulations = state_space.joint_angles_to_articulation(bases)  # (K, A)
-        joint_cov = np.eye(state_space.n_joints) * sigma_deg**2
-        self.art_sd = np.sqrt(np.diag(state_space.joint_covariance_to_articulation(joint_cov)))
-        self.pose_sd = np.array(
-            [sigma_translation_px, sigma_translation_px, sigma_rotation_rad, sigma_log_scale]
-        )
+        self._memo: tuple[Any, np.ndarray | None] | None = None  # (observation, pose means)
         # the open hand's area at scale 1, on a canvas that holds it
         reach = float(np.abs(model.project(np.zeros(model.n_joints), [0.0, 0.0]).quads).max())
         size = int(2 * reach) + 8
@@ -125,18 +116,15 @@ class SilhouetteImportance:
 
     def pose_means(self, observation: Any) -> np.ndarray | None:
         """The three pose means ``(3, 4)`` (``[tx, ty, rotation, log_scale]``) or ``None``."""
-        cache = getattr(observation, "cache", None)
-        key = ("SilhouetteImportance", id(self))
-        if cache is not None and key in cache:
-            return cache[key]
+        if self._memo is not None and self._memo[0] is observation:  # one frame, many calls
+            return self._memo[1]
         moments = silhouette_moments(getattr(observation, "silhouette", np.zeros((1, 1))))
         means = None
         if moments is not None:
             cu, cv, rot, area = moments
             log_scale = 0.5 * np.log(area / self.unit_area) if self.scale_from_area else 0.0
             means = np.array([[cu, cv, rot + turn, log_scale] for turn in (0.0, np.pi, -np.pi)])
-        if cache is not None:
-            cache[key] = means
+        self._memo = (observation, means)
         return means
 
     def sample(self, n: int, observation: Any, rng: np.random.Generator) -> np.ndarray | None:

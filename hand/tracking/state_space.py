@@ -221,6 +221,37 @@ class StateSpace:
             return c.copy()
         return self._inverse.T @ c @ self._inverse
 
+    def state_sigmas(
+        self,
+        sigma_deg: float,
+        sigma_translation_px: float = 2.0,
+        sigma_rotation_rad: float = 0.02,
+        sigma_log_scale: float = 0.01,
+    ) -> np.ndarray:
+        """Per-column spreads ``(D,)``: the pose's, then ``sigma_deg`` per joint pushed
+        into articulation coordinates (the square root of the covariance's diagonal).
+
+        Raises
+        ------
+        ValueError
+            Naming the spread that is not a positive number.
+        """
+        given = {
+            "sigma_deg": sigma_deg,
+            "sigma_translation_px": sigma_translation_px,
+            "sigma_rotation_rad": sigma_rotation_rad,
+            "sigma_log_scale": sigma_log_scale,
+        }
+        for name, value in given.items():
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        translation = [sigma_translation_px] * 2
+        pose = {"none": [], "translation": translation,
+                "similarity": translation + [sigma_rotation_rad, sigma_log_scale]}  # fmt: skip
+        joint = np.eye(self.n_joints) * float(sigma_deg) ** 2
+        articulation = np.sqrt(np.diag(self.joint_covariance_to_articulation(joint)))
+        return np.concatenate([np.asarray(pose[self.pose], dtype=float), articulation])
+
     # ------------------------------------------------------------------ render maps
     def to_render(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States -> ``(joint_angles (N, J) degrees, pose (N, 2) or (N, 4))``.

@@ -163,3 +163,17 @@ def test_keypoint_importance_without_a_cache_fits_once_per_frame():
     assert imp.log_density(draws, frame).shape == (3,)
     with pytest.raises(ValueError, match="sigma_deg"):
         KeypointImportance(model, space, start, sigma_deg=0.0)
+
+
+def test_state_sigmas_per_column_and_named_errors():
+    space = StateSpace.joint_space(tuple(f"j{i}" for i in range(3)), pose="similarity")
+    np.testing.assert_allclose(space.state_sigmas(5.0, 2.0, 0.1, 0.03),
+                               [2.0, 2.0, 0.1, 0.03, 5.0, 5.0, 5.0])  # fmt: skip
+    flat = StateSpace.joint_space(("a", "b"), pose="translation")
+    np.testing.assert_allclose(flat.state_sigmas(4.0, 3.0), [3.0, 3.0, 4.0, 4.0])
+    # orthonormal configuration axes keep the per-joint spread on every axis
+    axes = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 2)))[0].T
+    config = StateSpace(("a", "b", "c"), pose="none", basis=axes)
+    np.testing.assert_allclose(config.state_sigmas(6.0), [6.0, 6.0])
+    with pytest.raises(ValueError, match="sigma_rotation_rad"):
+        space.state_sigmas(5.0, 2.0, -0.1, 0.03)

@@ -60,7 +60,7 @@ class Comparison:
     resample_fraction: float  # fraction of frames t >= 1 that resampled
 
 
-def compare_to_kalman(
+def kalman_statistics(
     model: Model,
     proposal: str,
     weighting: str,
@@ -69,8 +69,10 @@ def compare_to_kalman(
     n_particles: int,
     n_frames: int,
     seeds: range,
-) -> Comparison:
-    """Run the filter once per seed and summarise its errors against the exact answer."""
+    update: object = None,
+) -> dict[str, float]:
+    """Run the filter once per seed; its errors against the exact answer, as the fields of
+    :class:`Comparison` plus ``mean_stages`` (the update's stages per frame, frames >= 1)."""
     z = model.observations[:n_frames]
     kf = smc.kalman_filter(model.initial, model.prior, model.likelihood, z)
     var = np.diagonal(kf.covs, axis1=1, axis2=2)
@@ -83,9 +85,10 @@ def compare_to_kalman(
         n_particles=n_particles,
         weighting=weighting,
         ess_threshold=ess_threshold,
+        update=update,
         seed=0,
     )
-    ratios, errors, scaled, flags = [], [], [], []
+    ratios, errors, scaled, flags, stages = [], [], [], [], []
     for seed in seeds:
         pf.reset(seed)
         res = pf.run(z, reset=False)
@@ -94,13 +97,32 @@ def compare_to_kalman(
         errors.append(err)
         scaled.append(err**2 * res.ess[:, None] / var)
         flags.append(res.resampled[1:])
+        stages.append(res.stages[1:])
     r = np.asarray(ratios)
     e = np.asarray(errors)
     bias_z = np.abs(e.mean(axis=0)) / (e.std(axis=0, ddof=1) / np.sqrt(len(r)))
-    return Comparison(
-        evidence_ratio_mean=float(r.mean()),
-        evidence_ratio_se=float(r.std(ddof=1) / np.sqrt(len(r))),
-        bias_z_max=float(bias_z.max()),
-        scaled_mse=float(np.mean(scaled)),
-        resample_fraction=float(np.mean(flags)) if n_frames > 1 else 0.0,
-    )
+    return {
+        "evidence_ratio_mean": float(r.mean()),
+        "evidence_ratio_se": float(r.std(ddof=1) / np.sqrt(len(r))),
+        "bias_z_max": float(bias_z.max()),
+        "scaled_mse": float(np.mean(scaled)),
+        "resample_fraction": float(np.mean(flags)) if n_frames > 1 else 0.0,
+        "mean_stages": float(np.mean(stages)) if n_frames > 1 else 1.0,
+    }
+
+
+def compare_to_kalman(
+    model: Model,
+    proposal: str,
+    weighting: str,
+    resampler: str,
+    ess_threshold: float,
+    n_particles: int,
+    n_frames: int,
+    seeds: range,
+) -> Comparison:
+    """Run the filter once per seed and summarise its errors against the exact answer."""
+    stats = kalman_statistics(model, proposal, weighting, resampler, ess_threshold,
+                              n_particles, n_frames, seeds)  # fmt: skip
+    stats.pop("mean_stages")
+    return Comparison(**stats)

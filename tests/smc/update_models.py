@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import smc
-from tests.smc.models import Comparison, Model, make_proposal
+from tests.smc.models import Comparison, Model, kalman_statistics
 
 # ---------------------------------------------------------------------------- models
 GROUPS = [[0, 1], [2, 3]]
@@ -92,38 +92,7 @@ def compare_update_to_kalman(
     resampler: str = "systematic",
 ) -> UpdateComparison:
     """Run the filter with ``update`` once per seed and summarise it against Kalman."""
-    z = model.observations[:n_frames]
-    kf = smc.kalman_filter(model.initial, model.prior, model.likelihood, z)
-    var = np.diagonal(kf.covs, axis1=1, axis2=2)
-    pf = smc.ParticleFilter(
-        initial=model.initial,
-        prior=model.prior,
-        likelihood=model.likelihood,
-        proposal=make_proposal(model, proposal),
-        resampler=smc.make_resampler(resampler),
-        n_particles=n_particles,
-        ess_threshold=ess_threshold,
+    return UpdateComparison(**kalman_statistics(
+        model, proposal, "standard", resampler, ess_threshold, n_particles, n_frames, seeds,
         update=update,
-        seed=0,
-    )
-    ratios, errors, scaled, flags, stages = [], [], [], [], []
-    for seed in seeds:
-        pf.reset(seed)
-        res = pf.run(z, reset=False)
-        ratios.append(np.exp(res.log_evidence - kf.log_evidence))
-        err = res.means - kf.means
-        errors.append(err)
-        scaled.append(err**2 * res.ess[:, None] / var)
-        flags.append(res.resampled[1:])
-        stages.append(res.stages[1:])
-    r = np.asarray(ratios)
-    e = np.asarray(errors)
-    bias_z = np.abs(e.mean(axis=0)) / (e.std(axis=0, ddof=1) / np.sqrt(len(r)))
-    return UpdateComparison(
-        evidence_ratio_mean=float(r.mean()),
-        evidence_ratio_se=float(r.std(ddof=1) / np.sqrt(len(r))),
-        bias_z_max=float(bias_z.max()),
-        scaled_mse=float(np.mean(scaled)),
-        resample_fraction=float(np.mean(flags)),
-        mean_stages=float(np.mean(stages)),
-    )
+    ))  # fmt: skip
