@@ -26,6 +26,7 @@ from pydantic import (
 
 from experiments.errors import RegistryError
 from experiments.registry import Registry, default_registry
+from hand.tracking.state_space import SCALED_POSES
 
 #: Former spellings of ``methods[i].state_space`` still accepted, and what they mean.
 STATE_SPACE_ALIASES: dict[str, str] = {"config": "configuration"}
@@ -210,7 +211,8 @@ class SequenceConfig(StrictModel):
     truth) and starts there; ``search`` finds the hand in the first frame without keypoints
     (pose from the silhouette's moments, posture from the basis configurations, refined by
     the edge and silhouette likelihood; ``object.hand_length`` sets the size at scale 1).
-    Both need ``pose: similarity`` in every method.
+    Both need ``pose: similarity`` or ``weak_perspective`` in every method (a
+    weak-perspective method starts facing the camera, zero roll and pitch).
     """
 
     source: Literal["synthetic", "trajectory", "frames"] = "synthetic"
@@ -305,8 +307,10 @@ class MethodConfig(StrictModel):
         description="'joint': 20 joint angles; 'configuration' (alias 'config'): the k-D "
         "configuration space"
     )
-    pose: Literal["translation", "similarity"] = Field(
-        "translation", description="global pose in the state: 2-D translation, or + rotation/scale"
+    pose: Literal["translation", "similarity", "weak_perspective"] = Field(
+        "translation",
+        description="global pose in the state: 2-D translation; + rotation and scale "
+        "(similarity); + roll and pitch out of the image plane (weak_perspective)",
     )
     initial: PluginSpec = Field(
         default_factory=lambda: PluginSpec(name="around_start"), validate_default=True
@@ -414,18 +418,19 @@ class ExperimentConfig(StrictModel):
     @model_validator(mode="after")
     def _start_fits_the_methods(self) -> ExperimentConfig:
         if self.sequence.init in ("keypoints", "search"):
-            bad = [m.name for m in self.methods if m.pose != "similarity"]
+            bad = [m.name for m in self.methods if m.pose not in SCALED_POSES]
             if bad:
                 raise ValueError(
                     f"sequence.init {self.sequence.init!r} finds a rotation and scale: methods "
-                    f"{', '.join(bad)} need pose: similarity"
+                    f"{', '.join(bad)} need pose: similarity or weak_perspective"
                 )
         image_driven = [m.name for m in self.methods if m.proposal.name in IMAGE_PROPOSALS]
-        bad = [m.name for m in self.methods if m.name in image_driven and m.pose != "similarity"]
+        bad = [m.name for m in self.methods
+               if m.name in image_driven and m.pose not in SCALED_POSES]  # fmt: skip
         if bad:
             raise ValueError(
                 f"methods {', '.join(bad)}: the keypoint- and silhouette-driven proposals "
-                "draw a rotation and scale, they need pose: similarity"
+                "draw a rotation and scale, they need pose: similarity or weak_perspective"
             )
         bad = [m.name for m in self.methods if m.name in image_driven
                and m.update.name in ("partitioned", "annealed")]  # fmt: skip

@@ -67,25 +67,33 @@ def articulation_cov(state_space: Any, sigma_deg: float) -> np.ndarray:
 
 
 def pose_sigmas(
-    state_space: Any, translation_px: float, rotation_rad: float, log_scale: float
+    state_space: Any,
+    translation_px: float,
+    rotation_rad: float,
+    log_scale: float,
+    tilt_rad: float = 0.05,
 ) -> np.ndarray | None:
     """Per-column pose sigmas for the state space's pose (``None`` when it has no pose)."""
     if state_space.pose_dim == 0:
         return None
     p = state_space.pose_dim
-    return state_space.state_sigmas(1.0, translation_px, rotation_rad, log_scale)[:p]
+    return state_space.state_sigmas(1.0, translation_px, rotation_rad, log_scale, tilt_rad)[:p]
 
 
-def _pose_cov(state_space: Any, t: float, r: float, ls: float) -> np.ndarray | None:
-    s = pose_sigmas(state_space, t, r, ls)
+def _pose_cov(
+    state_space: Any, t: float, r: float, ls: float, tilt: float = 0.05
+) -> np.ndarray | None:
+    s = pose_sigmas(state_space, t, r, ls, tilt)
     return None if s is None else np.diag(s**2)
 
 
-def _state_cov(state_space: Any, sigma_deg: float, t: float, r: float, ls: float) -> np.ndarray:
+def _state_cov(
+    state_space: Any, sigma_deg: float, t: float, r: float, ls: float, tilt: float
+) -> np.ndarray:
     p = state_space.pose_dim
     cov = np.zeros((state_space.dim, state_space.dim))
     cov[p:, p:] = articulation_cov(state_space, sigma_deg)
-    pc = _pose_cov(state_space, t, r, ls)
+    pc = _pose_cov(state_space, t, r, ls, tilt)
     if pc is not None:
         cov[:p, :p] = pc
     return cov
@@ -102,7 +110,7 @@ class AroundStart:
         Injected: ``(D,)`` state of the first frame (ground truth, or the given pose).
     sigma_deg
         Articulation spread, degrees per joint (pushed into configuration space).
-    sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         Global-pose spread.
     """
 
@@ -114,12 +122,18 @@ class AroundStart:
         sigma_translation_px: float = 2.0,
         sigma_rotation_rad: float = 0.02,
         sigma_log_scale: float = 0.01,
+        sigma_tilt_rad: float = 0.05,
     ) -> None:
         self.mean = np.asarray(initial_state, dtype=float).reshape(-1)
         if self.mean.shape != (state_space.dim,):
             raise ValueError(f"initial_state must be ({state_space.dim},), got {self.mean.shape}")
         cov = _state_cov(
-            state_space, sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+            state_space,
+            sigma_deg,
+            sigma_translation_px,
+            sigma_rotation_rad,
+            sigma_log_scale,
+            sigma_tilt_rad,
         )
         w, v = np.linalg.eigh(cov)
         self._sqrt = v * np.sqrt(np.clip(w, 0.0, None))  # cov = S S^T, PSD allowed
@@ -145,7 +159,7 @@ class RandomSearchPrior:
         Injected: the method's state space.
     joint_sigma
         Degrees per joint (the paper: 5), pushed into configuration space.
-    sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         Global-pose spread of the hypotheses.
     """
 
@@ -156,9 +170,15 @@ class RandomSearchPrior:
         sigma_translation_px: float = 3.0,
         sigma_rotation_rad: float = 0.02,
         sigma_log_scale: float = 0.01,
+        sigma_tilt_rad: float = 0.05,
     ) -> None:
         self._q = _random_search_proposal(
-            state_space, joint_sigma, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+            state_space,
+            joint_sigma,
+            sigma_translation_px,
+            sigma_rotation_rad,
+            sigma_log_scale,
+            sigma_tilt_rad,
         )
 
     def recenter(self, particles: smc.ParticleSet | None) -> None:
@@ -188,6 +208,7 @@ def _gaussian_ax(
     sigma_translation_px: float = 2.0,
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
+    sigma_tilt_rad: float = 0.05,
 ) -> Any:
     """The paper's dynamics N(A X, Sigma_2), A = I (a random walk).
 
@@ -199,7 +220,9 @@ def _gaussian_ax(
         cov = np.diag(np.asarray(articulation_sigma, dtype=float) ** 2)
     else:
         cov = articulation_cov(state_space, sigma_deg)
-    pc = _pose_cov(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+    pc = _pose_cov(
+        state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
+    )
     return GaussianAXPrior(state_space, cov, pose_cov=pc)
 
 
@@ -211,6 +234,7 @@ def _manifold(
     sigma_translation_px: float = 2.0,
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
+    sigma_tilt_rad: float = 0.05,
     defensive_fraction: float = 0.05,
     defensive_sigma_deg: float | None = None,
     basis_tolerance: float = 0.05,
@@ -231,7 +255,9 @@ def _manifold(
         state_space,
         sigma,
         cov,
-        pose_cov=_pose_cov(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale),
+        pose_cov=_pose_cov(
+            state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
+        ),
         defensive_fraction=defensive_fraction,
         defensive_cov=dcov,
         basis_tolerance=basis_tolerance,
@@ -244,10 +270,13 @@ def _random_search_proposal(
     sigma_translation_px: float = 3.0,
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
+    sigma_tilt_rad: float = 0.05,
 ) -> Any:
     """Hypotheses from N(previous estimate, joint_sigma^2 per joint) (the paper's baseline)."""
 
-    ps = pose_sigmas(state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale)
+    ps = pose_sigmas(
+        state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
+    )
     return RandomSearchProposal.from_joint_sigma(state_space, joint_sigma, ps)
 
 
@@ -274,6 +303,7 @@ def _heavy_tailed(
     sigma_translation_px: float = 2.0,
     sigma_rotation_rad: float = 0.02,
     sigma_log_scale: float = 0.01,
+    sigma_tilt_rad: float = 0.05,
 ) -> Any:
     """Heavy-tailed random walk (:class:`hand.tracking.priors.ScaleMixturePrior`).
 
@@ -294,7 +324,7 @@ def _heavy_tailed(
 
     p = state_space.pose_dim
     sig = state_space.state_sigmas(
-        sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+        sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
     )
     if off_subspace_sigma_deg is not None:
         if state_space.kind != "joint":
@@ -515,17 +545,19 @@ def _silhouette_driven(
     sigma_translation_px: float = 15.0,
     sigma_rotation_rad: float = 0.3,
     sigma_log_scale: float = 0.15,
+    sigma_tilt_rad: float = 0.05,
     sigma_deg: float = 10.0,
 ) -> Any:
     """ICONDENSATION from the image alone: a ``fraction`` of the particles from the
     silhouette's moments (pose) and the basis configurations (articulation), weighted by the
     exact mixture (:class:`smc.ObservationDrivenProposal`,
-    :class:`hand.tracking.silhouette_importance.SilhouetteImportance`; ``pose: similarity``)."""
+    :class:`hand.tracking.silhouette_importance.SilhouetteImportance`; ``pose: similarity``
+    or ``weak_perspective``)."""
     bases = motion_model.to_joint_angles(np.asarray(motion_model.bases, dtype=float))
     importance = SilhouetteImportance(
         model, state_space, bases, sigma_translation_px=sigma_translation_px,
         sigma_rotation_rad=sigma_rotation_rad, sigma_log_scale=sigma_log_scale,
-        sigma_deg=sigma_deg,
+        sigma_tilt_rad=sigma_tilt_rad, sigma_deg=sigma_deg,
     )  # fmt: skip
     return smc.ObservationDrivenProposal(importance, fraction)
 
@@ -539,16 +571,18 @@ def _keypoint_driven(
     sigma_translation_px: float = 4.0,
     sigma_rotation_rad: float = 0.05,
     sigma_log_scale: float = 0.03,
+    sigma_tilt_rad: float = 0.05,
     max_rms_px: float = 25.0,
 ) -> Any:
     """ICONDENSATION with a keypoint detector: a ``fraction`` of the particles around the
     state fitted to the frame's detected keypoints, the rest from the dynamics, weighted by
     the exact mixture (:class:`smc.ObservationDrivenProposal`,
-    :class:`hand.tracking.keypoint_terms.KeypointImportance`; needs ``pose: similarity``)."""
+    :class:`hand.tracking.keypoint_terms.KeypointImportance`; needs ``pose: similarity`` or
+    ``weak_perspective``)."""
     importance = KeypointImportance(
         model, state_space, initial_state, sigma_deg=sigma_deg,
         sigma_translation_px=sigma_translation_px, sigma_rotation_rad=sigma_rotation_rad,
-        sigma_log_scale=sigma_log_scale, max_rms_px=max_rms_px,
+        sigma_log_scale=sigma_log_scale, sigma_tilt_rad=sigma_tilt_rad, max_rms_px=max_rms_px,
     )  # fmt: skip
     return smc.ObservationDrivenProposal(importance, fraction)
 

@@ -64,8 +64,8 @@ def project_reference(
     joint_angles
         ``(N, J)`` degrees (a single ``(J,)`` row is N = 1).
     pose
-        ``(N, 2)`` ``[tx, ty]`` or ``(N, 4)`` ``[tx, ty, rotation_rad, scale]``; one row is
-        used for all N.
+        ``(N, 2)`` ``[tx, ty]``, ``(N, 4)`` ``[tx, ty, rotation_rad, scale]`` or ``(N, 6)``
+        with ``roll_rad, pitch_rad`` after it; one row is used for all N.
     clip
         Clip the joint angles to the limits first.
 
@@ -76,7 +76,7 @@ def project_reference(
     """
     q = model.clip(joint_angles) if clip else model._angles(joint_angles)
     n, n_links = q.shape[0], model.n_links
-    tx, ty, rot, scale = model._pose(pose, n)
+    tx, ty, rot, scale, roll, pitch = model._pose(pose, n)
     quads = np.empty((n, n_links, 4, 2))
     base_img = np.empty((n, n_links, 2))
     tip_img = np.empty((n, n_links, 2))
@@ -85,8 +85,15 @@ def project_reference(
     for p in range(n):
         c, s = np.cos(rot[p]), np.sin(rot[p])
         screen = np.array([[c, -s], [s, c]])  # counter-clockwise in a y-up screen
+        # the hand turned out of the image plane: about u (roll), then about v (pitch)
+        tilt = (
+            Rotation.from_euler("y", pitch[p]) * Rotation.from_euler("x", roll[p])
+        ).as_matrix()
 
-        def to_image(point: np.ndarray, p: int = p, screen: np.ndarray = screen) -> np.ndarray:
+        def to_image(
+            point: np.ndarray, p: int = p, screen: np.ndarray = screen, tilt: np.ndarray = tilt
+        ) -> np.ndarray:
+            point = tilt @ point
             right_up = screen @ np.array([-point[1], point[0]])  # (x right, y up)
             return np.array([tx[p], ty[p]]) + scale[p] * np.array([right_up[0], -right_up[1]])
 
@@ -113,8 +120,8 @@ def project_reference(
             quads[p, i] = [to_image(corner) for corner in corners]
             base_img[p, i] = to_image(origin)
             tip_img[p, i] = to_image(tip)
-            depth[p, i] = scale[p] * (origin[2] + tip[2]) / 2
-            facing[p, i] = frame[2, 2]
+            depth[p, i] = scale[p] * ((tilt @ origin)[2] + (tilt @ tip)[2]) / 2
+            facing[p, i] = (tilt @ frame)[2, 2]
     return Projection(
         quads=quads,
         front=facing > 0,

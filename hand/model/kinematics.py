@@ -292,18 +292,22 @@ class ArticulatedModel:
         p = np.asarray(pose, dtype=float)
         if p.ndim == 1:
             p = np.broadcast_to(p, (n, p.shape[0]))
-        if p.ndim != 2 or p.shape[1] not in (2, 4) or p.shape[0] != n:
+        if p.ndim != 2 or p.shape[1] not in (2, 4, 6) or p.shape[0] != n:
             raise ValueError(
-                f"pose must have shape (N, 2) [tx, ty] or (N, 4) [tx, ty, rotation_rad, scale] "
-                f"with N = {n} (or one row for all), got {np.shape(pose)}"
+                f"pose must have shape (N, 2) [tx, ty], (N, 4) [tx, ty, rotation_rad, scale] "
+                f"or (N, 6) [tx, ty, rotation_rad, scale, roll_rad, pitch_rad] with N = {n} "
+                f"(or one row for all), got {np.shape(pose)}"
             )
         if not np.all(np.isfinite(p)):
             raise ValueError("pose contains NaN or infinite values")
+        zeros = np.zeros(n)
         if p.shape[1] == 2:
-            return p[:, 0], p[:, 1], np.zeros(n), np.ones(n)
+            return p[:, 0], p[:, 1], zeros, np.ones(n), zeros, zeros
         if np.any(p[:, 3] <= 0):
             raise ValueError("pose column 3 (scale) must be > 0")
-        return p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+        if p.shape[1] == 4:
+            return p[:, 0], p[:, 1], p[:, 2], p[:, 3], zeros, zeros
+        return p[:, 0], p[:, 1], p[:, 2], p[:, 3], p[:, 4], p[:, 5]
 
     def project(
         self, joint_angles: np.ndarray, pose: np.ndarray, *, clip: bool = False
@@ -314,8 +318,10 @@ class ArticulatedModel:
         ----------
         joint_angles : ndarray, shape (N, J)
             Degrees, columns in :attr:`joint_names` order (a single ``(J,)`` row is N = 1).
-        pose : ndarray, shape (N, 2) or (N, 4)
-            ``[tx, ty]`` or ``[tx, ty, rotation_rad, scale]``; one row is used for all N.
+        pose : ndarray, shape (N, 2), (N, 4) or (N, 6)
+            ``[tx, ty]``, ``[tx, ty, rotation_rad, scale]`` or ``[tx, ty, rotation_rad,
+            scale, roll_rad, pitch_rad]`` (the last two turn the hand out of the image
+            plane before it is projected: weak perspective); one row is used for all N.
         clip : bool
             Clip the joint angles to the limits first (otherwise they are used as given).
 
@@ -325,11 +331,11 @@ class ArticulatedModel:
         """
         q = self.clip(joint_angles) if clip else self._angles(joint_angles)
         n = q.shape[0]
-        tx, ty, rot, scale = (np.ascontiguousarray(v) for v in self._pose(pose, n))
+        tx, ty, rot, scale, roll, pitch = (np.ascontiguousarray(v) for v in self._pose(pose, n))
         th = np.radians(q)
         # one compiled loop over poses (hand.tracking._kernels): Rodrigues per joint, the camera map
         quads, base, tip, depth, facing = project_kernel(
-            np.sin(th), np.cos(th), tx, ty, rot, scale, *self._arrays
+            np.sin(th), np.cos(th), tx, ty, rot, scale, roll, pitch, *self._arrays
         )
         return Projection(
             quads=quads,

@@ -24,12 +24,15 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # ----------------------------------------------------------------------------- projection
 @_jit
 def project_kernel(
-    sin_t, cos_t, tx, ty, rot, scale, parent, offset, rest, jstart, jcol, jk, jk2,
-    length, half_base, half_tip,
+    sin_t, cos_t, tx, ty, rot, scale, roll, pitch, parent, offset, rest, jstart, jcol, jk,
+    jk2, length, half_base, half_tip,
 ):  # fmt: skip
     """Forward kinematics + orthographic projection of N poses (see ``ArticulatedModel``).
 
-    ``sin_t, cos_t (N, J)`` of the joint angles; per link ``l`` its joints are
+    ``sin_t, cos_t (N, J)`` of the joint angles; ``roll, pitch (N,)`` turn the whole hand
+    out of the image plane first (radians: ``roll`` about the model's ``u`` axis, the
+    finger direction, then ``pitch`` about the image's horizontal ``v`` axis; both zero
+    leave every point where it was, bit for bit); per link ``l`` its joints are
     ``jstart[l]:jstart[l + 1]`` (columns ``jcol``, cross-product matrices ``jk`` and their
     squares ``jk2``). Returns ``quads (N, L, 4, 2)``, ``base, tip (N, L, 2)``, ``depth (N,
     L)``, ``facing (N, L)``.
@@ -46,8 +49,15 @@ def project_kernel(
     rk = np.empty((3, 3))
     rk2 = np.empty((3, 3))
     pts = np.empty((6, 3))
+    tilt = np.empty((3, 3))
     for p in range(n):
         cr, sr, k = math.cos(rot[p]), math.sin(rot[p]), scale[p]
+        # tilt = R_v(pitch) @ R_u(roll): the hand's rigid turn out of the image plane
+        ca, sa = math.cos(roll[p]), math.sin(roll[p])
+        cb, sb = math.cos(pitch[p]), math.sin(pitch[p])
+        tilt[0, 0], tilt[0, 1], tilt[0, 2] = cb, sb * sa, sb * ca
+        tilt[1, 0], tilt[1, 1], tilt[1, 2] = 0.0, ca, -sa
+        tilt[2, 0], tilt[2, 1], tilt[2, 2] = -sb, cb * sa, cb * ca
         for i in range(n_links):
             par = parent[i]
             if par < 0:
@@ -101,9 +111,13 @@ def project_kernel(
                 pts[3, a] = base - half_b * v
                 pts[4, a] = tip - half_t * v
                 pts[5, a] = tip + half_t * v
-            # model (u, v, w) -> image: x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
+            # tilted model (u, v, w) -> image:
+            #   x = tx + k(-sin u - cos v), y = ty + k(-cos u + sin v)
             for c in range(6):
-                pu, pv = pts[c, 0], pts[c, 1]
+                u0, v0, w0 = pts[c, 0], pts[c, 1], pts[c, 2]
+                pu = tilt[0, 0] * u0 + tilt[0, 1] * v0 + tilt[0, 2] * w0
+                pv = tilt[1, 0] * u0 + tilt[1, 1] * v0 + tilt[1, 2] * w0
+                pts[c, 2] = tilt[2, 0] * u0 + tilt[2, 1] * v0 + tilt[2, 2] * w0
                 ix = tx[p] + k * (-sr * pu - cr * pv)
                 iy = ty[p] + k * (-cr * pu + sr * pv)
                 if c == 0:
@@ -113,7 +127,7 @@ def project_kernel(
                 else:
                     quads[p, i, c - 2, 0], quads[p, i, c - 2, 1] = ix, iy
             depth[p, i] = 0.5 * k * (pts[0, 2] + pts[1, 2])
-            facing[p, i] = r[2, 2]
+            facing[p, i] = tilt[2, 0] * r[0, 2] + tilt[2, 1] * r[1, 2] + tilt[2, 2] * r[2, 2]
     return quads, base_img, tip_img, depth, facing
 
 

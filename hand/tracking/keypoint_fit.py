@@ -37,7 +37,10 @@ from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.model.kinematics import ArticulatedModel
 from hand.model.spec import ArticulatedSpec
 
-__all__ = ["KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS"]
+__all__ = [
+    "KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS",
+    "TILT_SIGMA_RAD", "MAX_TILT_RAD",
+]  # fmt: skip
 
 #: Breadth ratios HB/HL tried by :func:`fit_to_keypoints` (adult hands span about 0.40-0.55).
 BREADTH_RATIOS: tuple[float, ...] = (0.40, 0.43, BREADTH_RATIO, 0.48, 0.51, 0.54)
@@ -200,6 +203,30 @@ def fit_to_keypoints(
     )
 
 
+#: Spread of the weak pull of ``roll`` and ``pitch`` towards zero in the fits (radians): a
+#: planar palm tilted either way projects alike, the fingers' 3-D bends tell the sides apart,
+#: and where they do not, the pull keeps the hand facing the camera.
+TILT_SIGMA_RAD = 0.5
+#: Largest tilt a fit may reach (radians; beyond about 75 degrees the palm is edge-on).
+MAX_TILT_RAD = 1.3
+
+
+def _n_pose(x_len: int, n_joints: int) -> int:
+    """4 (similarity) or 6 (weak perspective) pose parameters in a fit vector."""
+    n_pose = x_len - n_joints
+    if n_pose not in (4, 6):
+        raise ValueError(
+            f"a fit vector holds 4 + {n_joints} ([tx, ty, rotation, log_scale, angles]) or "
+            f"6 + {n_joints} (with roll, pitch after log_scale) values, got {x_len}"
+        )
+    return n_pose
+
+
+def _render_pose(x: np.ndarray, n_pose: int) -> np.ndarray:
+    """Fit vectors ``(M, n_pose + J)`` -> the poses ``ArticulatedModel.project`` takes."""
+    return np.column_stack([x[:, :3], np.exp(x[:, 3]), x[:, 4:n_pose]])
+
+
 def _stacked_residuals(
     model: ArticulatedModel,
     x: np.ndarray,
@@ -208,11 +235,13 @@ def _stacked_residuals(
     rest: np.ndarray,
     prior_sigma_deg: float,
 ) -> np.ndarray:
-    """Residuals of M parameter vectors at once: ``(M, 4 + J) -> (M, 2 G + J)``."""
-    pose = np.column_stack([x[:, 0], x[:, 1], x[:, 2], np.exp(x[:, 3])])
-    pts = model_keypoints(model.project(x[:, 4:], pose))[:, given]
-    prior = np.sqrt(given.sum()) * (x[:, 4:] - rest) / prior_sigma_deg
-    return np.concatenate([(pts - target).reshape(len(x), -1), prior], axis=1)
+    """Residuals of M parameter vectors at once: ``(M, P + J) -> (M, 2 G + J + P - 4)``."""
+    n_pose = x.shape[1] - model.n_joints
+    pts = model_keypoints(model.project(x[:, n_pose:], _render_pose(x, n_pose)))[:, given]
+    weight = np.sqrt(given.sum())
+    prior = weight * (x[:, n_pose:] - rest) / prior_sigma_deg
+    tilt = weight * x[:, 4:n_pose] / TILT_SIGMA_RAD
+    return np.concatenate([(pts - target).reshape(len(x), -1), prior, tilt], axis=1)
 
 
 def _solve(
@@ -226,10 +255,14 @@ def _solve(
 ) -> tuple[float, np.ndarray]:
     """Bounded least squares from ``x0``; the Jacobian by forward differences, all columns
     projected in one call (the model is vectorised over poses)."""
+    n_pose = _n_pose(len(x0), model.n_joints)
     rest = np.clip(rest, model.lower, model.upper)
-    lower = np.concatenate([[-np.inf] * 4, model.lower])
-    upper = np.concatenate([[np.inf] * 4, model.upper])
-    step = np.concatenate([[1e-3, 1e-3, 1e-5, 1e-5], np.full(model.n_joints, 1e-3)])
+    tilt = [MAX_TILT_RAD] * (n_pose - 4)
+    lower = np.concatenate([[-np.inf] * 4, np.negative(tilt), model.lower])
+    upper = np.concatenate([[np.inf] * 4, tilt, model.upper])
+    step = np.concatenate(
+        [[1e-3, 1e-3, 1e-5, 1e-5], [1e-5] * (n_pose - 4), np.full(model.n_joints, 1e-3)]
+    )
 
     def fun(x: np.ndarray) -> np.ndarray:
         return _stacked_residuals(model, x[None], target, given, rest, prior_sigma_deg)[0]
@@ -241,7 +274,13 @@ def _solve(
         r = _stacked_residuals(model, probes, target, given, rest, prior_sigma_deg)
         return ((r[1:] - r[0]) / h[:, None]).T
 
-    x0 = np.concatenate([x0[:4], np.clip(x0[4:], model.lower, model.upper)])
+    # strictly inside the bounds (least_squares needs a feasible start)
+    inner = 1e-9 * (n_pose > 4)
+    x0 = np.concatenate([
+        x0[:4],
+        np.clip(x0[4:n_pose], -MAX_TILT_RAD + inner, MAX_TILT_RAD - inner),
+        np.clip(x0[n_pose:], model.lower, model.upper),
+    ])  # fmt: skip
     sol = least_squares(fun, x0, jac=jac, bounds=(lower, upper), x_scale="jac", max_nfev=max_nfev)
     return float(sol.cost), sol.x
 
@@ -260,7 +299,10 @@ def fit_state_to_keypoints(
     The per-frame fit of detected keypoints (the proportions come from the first frame's
     :func:`fit_to_keypoints`; ``start`` is the previous frame's fit). The solver runs from
     ``start`` and from each of :func:`start_poses` at ``start``'s similarity, and the best
-    solution is kept.
+    solution is kept. With a weak-perspective start (``roll, pitch`` after the log scale)
+    the hand may also turn out of the image plane (within :data:`MAX_TILT_RAD`, pulled
+    weakly towards facing the camera, :data:`TILT_SIGMA_RAD`); the solver then also starts
+    from the four tilts of +-0.4 rad, since a planar palm tilted either way projects alike.
 
     Parameters
     ----------
@@ -268,8 +310,9 @@ def fit_state_to_keypoints(
         The cardboard hand with the fitted proportions.
     keypoints : ndarray (21, 2)
         Targets (NaN rows missing).
-    start : ndarray (24,)
-        ``[tx, ty, rotation, log_scale, 20 joint angles]``.
+    start : ndarray (24,) or (26,)
+        ``[tx, ty, rotation, log_scale, 20 joint angles]``, or with ``roll, pitch``
+        (radians) after ``log_scale``.
     rest_angles, prior_sigma_deg
         As in :func:`fit_to_keypoints`.
     max_nfev : int
@@ -277,8 +320,8 @@ def fit_state_to_keypoints(
 
     Returns
     -------
-    x : ndarray (24,)
-        The fitted ``[tx, ty, rotation, log_scale, angles]``.
+    x : ndarray (24,) or (26,)
+        The fitted vector, laid out as ``start``.
     residuals_px : ndarray (21,)
         Per keypoint (NaN where missing).
     rms_px : float
@@ -287,17 +330,23 @@ def fit_state_to_keypoints(
     given = np.isfinite(kp).all(axis=1)
     rest = np.zeros(model.n_joints) if rest_angles is None else np.asarray(rest_angles, float)
     start = np.asarray(start, dtype=float)
-    if start.shape != (4 + model.n_joints,):
-        raise ValueError(f"start must have shape ({4 + model.n_joints},), got {start.shape}")
-    # the previous frame's fit, and the named poses at its similarity: a warm start alone
+    if start.ndim != 1:
+        raise ValueError(f"start must be one fit vector, got shape {start.shape}")
+    n_pose = _n_pose(start.shape[0], model.n_joints)
+    # the previous frame's fit, and the named poses at its pose: a warm start alone
     # stays folded back when the hand closes into a fist within a few frames
-    starts = [start] + [np.concatenate([start[:4], a]) for a in start_poses(rest)]
+    starts = [start] + [np.concatenate([start[:n_pose], a]) for a in start_poses(rest)]
+    if n_pose == 6:
+        starts += [
+            np.concatenate([start[:4], [roll, pitch], start[6:]])
+            for roll in (-0.4, 0.4)
+            for pitch in (-0.4, 0.4)
+        ]
     _, x = min(
         (_solve(model, kp[given], given, s, rest, prior_sigma_deg, max_nfev) for s in starts),
         key=lambda cx: cx[0],
     )
-    pose = np.array([x[0], x[1], x[2], np.exp(x[3])])
-    pts = model_keypoints(model.project(x[4:], pose))[0]
+    pts = model_keypoints(model.project(x[n_pose:], _render_pose(x[None], n_pose)))[0]
     res = np.full(len(KEYPOINT_NAMES), np.nan)
     res[given] = np.hypot(*(pts[given] - kp[given]).T)
     return x, res, float(np.sqrt(np.nanmean(res**2)))

@@ -24,7 +24,7 @@ import numpy as np
 
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.tracking.keypoint_fit import fit_state_to_keypoints
-from hand.tracking.state_space import StateSpace
+from hand.tracking.state_space import SCALED_POSES, StateSpace
 
 __all__ = ["KeypointLikelihood", "KeypointImportance"]
 
@@ -103,15 +103,16 @@ class KeypointImportance:
     model
         The :class:`hand.ArticulatedModel` with the hand's fitted proportions.
     state_space
-        A ``pose="similarity"`` state space.
+        A ``pose="similarity"`` or ``"weak_perspective"`` state space (the fit then turns
+        the hand out of the image plane too).
     start : ndarray (D,)
         A state to start the first fit from (the initial state); later fits start from the
         previous frame's.
     sigma_deg : float
         Spread per joint (degrees; pushed into configuration space for a configuration
         state space).
-    sigma_translation_px, sigma_rotation_rad, sigma_log_scale : float
-        Spread of the global pose.
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad : float
+        Spread of the global pose (``sigma_tilt_rad``: of roll and pitch).
     max_rms_px : float
         A fit whose RMS keypoint residual exceeds this is not trusted (the frame is declined).
 
@@ -132,14 +133,18 @@ class KeypointImportance:
         sigma_translation_px: float = 4.0,
         sigma_rotation_rad: float = 0.05,
         sigma_log_scale: float = 0.03,
+        sigma_tilt_rad: float = 0.05,
         max_rms_px: float = 25.0,
     ) -> None:
-        if state_space.pose != "similarity":
-            raise ValueError("KeypointImportance needs a state space with pose='similarity'")
+        if state_space.pose not in SCALED_POSES:
+            raise ValueError(
+                "KeypointImportance needs a state space with pose='similarity' or "
+                f"'weak_perspective', got {state_space.pose!r}"
+            )
         if not (isinstance(max_rms_px, int | float) and max_rms_px > 0):
             raise ValueError(f"max_rms_px must be a positive number, got {max_rms_px!r}")
         self.sd = state_space.state_sigmas(
-            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         )
         start = np.asarray(start, dtype=float)
         if start.shape != (state_space.dim,):
@@ -147,7 +152,9 @@ class KeypointImportance:
         self.model = model
         self.state_space = state_space
         angles, pose = state_space.to_render(start[None])
-        self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], angles[0]])
+        # the fit vector: [tx, ty, rotation, log_scale, (roll, pitch), angles]
+        self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
+        self._n_pose = state_space.pose_dim
         self.max_rms_px = float(max_rms_px)
         self._memo: tuple[Any, np.ndarray | None] | None = None  # (observation, state)
 
@@ -163,8 +170,9 @@ class KeypointImportance:
             x, _, rms = fit_state_to_keypoints(self.model, kp, self._last)
             if rms <= self.max_rms_px:
                 self._last = x
-                pose = np.array([[x[0], x[1], x[2], np.exp(x[3])]])
-                state = self.state_space.from_render(x[None, 4:], pose)[0]
+                p = self._n_pose
+                pose = np.concatenate([x[:3], [np.exp(x[3])], x[4:p]])[None]
+                state = self.state_space.from_render(x[None, p:], pose)[0]
         self._memo = (observation, state)
         return state
 

@@ -31,7 +31,7 @@ from scipy.special import logsumexp
 
 from hand.model.joints import JOINT_NAMES
 from hand.model.render import silhouette_area
-from hand.tracking.state_space import StateSpace
+from hand.tracking.state_space import SCALED_POSES, StateSpace
 
 __all__ = ["SilhouetteImportance", "silhouette_moments"]
 
@@ -69,11 +69,13 @@ class SilhouetteImportance:
     model
         The :class:`hand.ArticulatedModel` (a cardboard hand).
     state_space
-        A ``pose="similarity"`` state space.
+        A ``pose="similarity"`` or ``"weak_perspective"`` state space (the moments say
+        nothing of a tilt: it is drawn around zero).
     basis_angles : ndarray (K, 20)
         The basis configurations as joint angles (degrees).
-    sigma_translation_px, sigma_rotation_rad, sigma_log_scale : float
-        Spread of the pose around the moments' pose.
+    sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad : float
+        Spread of the pose around the moments' pose (``sigma_tilt_rad``: of roll and pitch
+        around zero).
     sigma_deg : float
         Spread of each joint around its basis (pushed into configuration space for a
         configuration state space).
@@ -91,18 +93,23 @@ class SilhouetteImportance:
         sigma_translation_px: float = 15.0,
         sigma_rotation_rad: float = 0.3,
         sigma_log_scale: float = 0.15,
+        sigma_tilt_rad: float = 0.2,
         sigma_deg: float = 10.0,
         scale_from_area: bool = True,
     ) -> None:
-        if state_space.pose != "similarity":
-            raise ValueError("SilhouetteImportance needs a state space with pose='similarity'")
+        if state_space.pose not in SCALED_POSES:
+            raise ValueError(
+                "SilhouetteImportance needs a state space with pose='similarity' or "
+                f"'weak_perspective', got {state_space.pose!r}"
+            )
         bases = np.asarray(basis_angles, dtype=float)
         if bases.ndim != 2 or bases.shape[1] != len(JOINT_NAMES) or len(bases) < 1:
             raise ValueError(f"basis_angles must be (K, {len(JOINT_NAMES)}), got {bases.shape}")
         sd = state_space.state_sigmas(
-            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale
+            sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         )
-        self.pose_sd, self.art_sd = sd[:4], sd[4:]
+        p = state_space.pose_dim
+        self.pose_sd, self.art_sd = sd[:p], sd[p:]
         self.model = model
         self.state_space = state_space
         self.scale_from_area = bool(scale_from_area)
@@ -115,7 +122,8 @@ class SilhouetteImportance:
         self.unit_area = float(silhouette_area(open_proj, (size, size))[0])
 
     def pose_means(self, observation: Any) -> np.ndarray | None:
-        """The three pose means ``(3, 4)`` (``[tx, ty, rotation, log_scale]``) or ``None``."""
+        """The three pose means ``(3, P)`` (``[tx, ty, rotation, log_scale]``, then zero
+        roll and pitch for a weak-perspective state) or ``None``."""
         if self._memo is not None and self._memo[0] is observation:  # one frame, many calls
             return self._memo[1]
         moments = silhouette_moments(getattr(observation, "silhouette", np.zeros((1, 1))))
@@ -123,7 +131,10 @@ class SilhouetteImportance:
         if moments is not None:
             cu, cv, rot, area = moments
             log_scale = 0.5 * np.log(area / self.unit_area) if self.scale_from_area else 0.0
-            means = np.array([[cu, cv, rot + turn, log_scale] for turn in (0.0, np.pi, -np.pi)])
+            tilt = [0.0] * (self.pose_sd.size - 4)
+            means = np.array(
+                [[cu, cv, rot + turn, log_scale, *tilt] for turn in (0.0, np.pi, -np.pi)]
+            )
         self._memo = (observation, means)
         return means
 
@@ -135,9 +146,9 @@ class SilhouetteImportance:
         n = int(n)
         direction = rng.integers(0, len(means), n)
         basis = rng.integers(0, len(self.articulations), n)
-        pose = means[direction] + rng.standard_normal((n, 4)) * self.pose_sd
+        pose = means[direction] + rng.standard_normal((n, self.pose_sd.size)) * self.pose_sd
         art = self.articulations[basis] + rng.standard_normal((n, self.art_sd.size)) * self.art_sd
-        # the state holds the similarity as [tx, ty, rotation, log_scale] (StateSpace)
+        # the state holds the pose as [tx, ty, rotation, log_scale, (roll, pitch)] (StateSpace)
         return np.concatenate([pose, art], axis=1)
 
     def log_density(self, states: np.ndarray, observation: Any) -> np.ndarray | None:
@@ -146,7 +157,8 @@ class SilhouetteImportance:
         if means is None:
             return None
         x = np.asarray(states, dtype=float)
-        pose, art = x[:, :4], x[:, 4:]
+        p = self.pose_sd.size
+        pose, art = x[:, :p], x[:, p:]
 
         def log_normal(d: np.ndarray, sd: np.ndarray) -> np.ndarray:
             z = d / sd

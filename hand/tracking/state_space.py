@@ -5,7 +5,9 @@ A tracker state is one row ``[pose | articulation]``:
 - the global pose: nothing (``pose="none"``, for toy models that render nothing),
   ``[tx, ty]`` in pixels (``pose="translation"``), or ``[tx, ty, rotation_rad, log_scale]``
   (``pose="similarity"``; the scale is stored as its logarithm so a Gaussian diffusion keeps
-  it positive);
+  it positive), or that followed by ``[roll_rad, pitch_rad]`` (``pose="weak_perspective"``:
+  the hand turned rigidly out of the image plane, then projected orthographically and
+  scaled, the weak-perspective camera of a hand far from it compared with its depth);
 - the articulation, either joint angles in degrees (J columns, any articulated model's
   joints) or coordinates in a learned linear configuration space (k columns).
 
@@ -22,14 +24,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["StateSpace", "POSE_LABELS"]
+__all__ = ["StateSpace", "POSE_LABELS", "SCALED_POSES"]
 
 #: Column names of each global-pose layout (the ``pose`` argument of :class:`StateSpace`).
 POSE_LABELS: dict[str, tuple[str, ...]] = {
     "none": (),
     "translation": ("tx", "ty"),
     "similarity": ("tx", "ty", "rotation", "log_scale"),
+    "weak_perspective": ("tx", "ty", "rotation", "log_scale", "roll", "pitch"),
 }
+#: The pose layouts with a rotation and a scale (what image-driven initialisation and
+#: proposals need).
+SCALED_POSES: tuple[str, ...] = ("similarity", "weak_perspective")
 
 
 class StateSpace:
@@ -40,8 +46,10 @@ class StateSpace:
     joint_names
         Names of the articulated model's joints, in the column order the model expects.
     pose
-        ``"translation"`` ([tx, ty]), ``"similarity"`` ([tx, ty, rotation_rad, log_scale])
-        or ``"none"`` (no global pose; such states cannot be rendered).
+        ``"translation"`` ([tx, ty]), ``"similarity"`` ([tx, ty, rotation_rad, log_scale]),
+        ``"weak_perspective"`` (the similarity's columns, then ``roll_rad, pitch_rad``: the
+        hand turned out of the image plane about its finger axis, then about the image's
+        horizontal axis) or ``"none"`` (no global pose; such states cannot be rendered).
     basis
         ``None`` for joint-angle space; otherwise a ``(k, J)`` matrix whose rows span the
         configuration space: ``theta = offset + a @ basis``.
@@ -138,7 +146,7 @@ class StateSpace:
     # ------------------------------------------------------------------ dimensions
     @property
     def pose_dim(self) -> int:
-        """Number of global-pose columns (0, 2 or 4)."""
+        """Number of global-pose columns (0, 2, 4 or 6)."""
         return len(POSE_LABELS[self.pose])
 
     @property
@@ -227,9 +235,13 @@ class StateSpace:
         sigma_translation_px: float = 2.0,
         sigma_rotation_rad: float = 0.02,
         sigma_log_scale: float = 0.01,
+        sigma_tilt_rad: float = 0.05,
     ) -> np.ndarray:
         """Per-column spreads ``(D,)``: the pose's, then ``sigma_deg`` per joint pushed
         into articulation coordinates (the square root of the covariance's diagonal).
+
+        ``sigma_tilt_rad`` is the spread of ``roll`` and ``pitch`` (a weak-perspective pose
+        only).
 
         Raises
         ------
@@ -241,30 +253,33 @@ class StateSpace:
             "sigma_translation_px": sigma_translation_px,
             "sigma_rotation_rad": sigma_rotation_rad,
             "sigma_log_scale": sigma_log_scale,
+            "sigma_tilt_rad": sigma_tilt_rad,
         }
         for name, value in given.items():
             if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         translation = [sigma_translation_px] * 2
-        pose = {"none": [], "translation": translation,
-                "similarity": translation + [sigma_rotation_rad, sigma_log_scale]}  # fmt: skip
+        similarity = translation + [sigma_rotation_rad, sigma_log_scale]
+        pose = {"none": [], "translation": translation, "similarity": similarity,
+                "weak_perspective": similarity + [sigma_tilt_rad] * 2}  # fmt: skip
         joint = np.eye(self.n_joints) * float(sigma_deg) ** 2
         articulation = np.sqrt(np.diag(self.joint_covariance_to_articulation(joint)))
         return np.concatenate([np.asarray(pose[self.pose], dtype=float), articulation])
 
     # ------------------------------------------------------------------ render maps
     def to_render(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """States -> ``(joint_angles (N, J) degrees, pose (N, 2) or (N, 4))``.
+        """States -> ``(joint_angles (N, J) degrees, pose (N, 2), (N, 4) or (N, 6))``.
 
         The similarity pose is returned as ``[tx, ty, rotation_rad, scale]`` (scale =
-        exp(log_scale)), the form ``ArticulatedModel.project`` takes.
+        exp(log_scale)), the weak-perspective one with ``roll_rad, pitch_rad`` after it: the
+        forms ``ArticulatedModel.project`` takes.
         """
         if self.pose == "none":
             raise ValueError("a StateSpace with pose='none' has no global pose to render")
         pose, art = self.split(states)
         theta = self.articulation_to_joint_angles(art)
-        if self.pose == "similarity":
-            pose = np.concatenate([pose[:, :3], np.exp(pose[:, 3:4])], axis=1)
+        if self.pose in SCALED_POSES:
+            pose = np.concatenate([pose[:, :3], np.exp(pose[:, 3:4]), pose[:, 4:]], axis=1)
         else:
             pose = pose.copy()
         return theta, pose
@@ -272,9 +287,11 @@ class StateSpace:
     def from_render(self, joint_angles: np.ndarray, pose: np.ndarray | None = None) -> np.ndarray:
         """Joint angles ``(N, J)`` and pose (as :meth:`to_render` returns it) -> states.
 
-        ``pose`` may be ``(N, 2)`` or ``(N, 4)`` ``[tx, ty, rotation_rad, scale]``; a
-        translation state space rejects a rotation/scale other than (0, 1), a similarity space
-        fills a missing one with (0, 1). ``pose=None`` is only valid for ``pose="none"``.
+        ``pose`` may be ``(N, 2)``, ``(N, 4)`` ``[tx, ty, rotation_rad, scale]`` or ``(N, 6)``
+        (then ``roll_rad, pitch_rad``); a space rejects what it cannot hold (a translation
+        space a rotation/scale other than (0, 1), a similarity space a tilt other than
+        zero) and fills what is missing with (0, 1) and zero tilt. ``pose=None`` is only
+        valid for ``pose="none"``.
         """
         art = self.joint_angles_to_articulation(joint_angles)
         n = art.shape[0]
@@ -285,10 +302,14 @@ class StateSpace:
         if pose is None:
             raise ValueError(f"pose is required for pose={self.pose!r}")
         p = np.asarray(pose, dtype=float)
-        if p.ndim != 2 or p.shape[0] != n or p.shape[1] not in (2, 4):
-            raise ValueError(f"pose must be ({n}, 2) or ({n}, 4), got {p.shape}")
+        if p.ndim != 2 or p.shape[0] != n or p.shape[1] not in (2, 4, 6):
+            raise ValueError(f"pose must be ({n}, 2), ({n}, 4) or ({n}, 6), got {p.shape}")
+        if p.shape[1] == 6 and self.pose != "weak_perspective" and not np.allclose(p[:, 4:], 0):
+            raise ValueError(
+                f"a {self.pose} StateSpace cannot hold roll/pitch; use pose='weak_perspective'"
+            )
         if self.pose == "translation":
-            if p.shape[1] == 4 and not (np.allclose(p[:, 2], 0.0) and np.allclose(p[:, 3], 1.0)):
+            if p.shape[1] > 2 and not (np.allclose(p[:, 2], 0.0) and np.allclose(p[:, 3], 1.0)):
                 raise ValueError(
                     "a translation StateSpace cannot hold rotation/scale; use pose='similarity'"
                 )
@@ -297,4 +318,8 @@ class StateSpace:
             p = np.concatenate([p, np.zeros((n, 1)), np.ones((n, 1))], axis=1)
         if np.any(p[:, 3] <= 0):
             raise ValueError("pose scale (column 3) must be positive")
-        return self.join(np.concatenate([p[:, :3], np.log(p[:, 3:4])], axis=1), art)
+        tilt = p[:, 4:6] if p.shape[1] == 6 else np.zeros((n, 2))
+        similarity = np.concatenate([p[:, :3], np.log(p[:, 3:4])], axis=1)
+        if self.pose == "similarity":
+            return self.join(similarity, art)
+        return self.join(np.concatenate([similarity, tilt], axis=1), art)

@@ -102,6 +102,46 @@ def test_vectorised_projection_equals_per_pose_reference(which):
     np.testing.assert_allclose(c.quads, d.quads, atol=1e-9)
 
 
+@pytest.mark.parametrize("which", ["hand", "figure2d"])
+def test_tilted_projection_equals_per_pose_reference(which):
+    model = ArticulatedModel(cardboard_hand() if which == "hand" else load_spec("figure2d"))
+    rng = np.random.default_rng(4)
+    n = 25
+    q = rng.uniform(model.lower, model.upper, (n, model.n_joints))
+    pose = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 240, n),
+                            rng.uniform(-np.pi, np.pi, n), rng.uniform(0.5, 2, n),
+                            rng.uniform(-1.2, 1.2, n), rng.uniform(-1.2, 1.2, n)])  # fmt: skip
+    a, b = model.project(q, pose), project_reference(model, q, pose)
+    for field in ("quads", "depth", "base", "tip", "facing"):
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), atol=1e-9, err_msg=field)
+    assert np.array_equal(a.front, b.front)
+    # zero roll and pitch is the similarity, bit for bit
+    flat = model.project(q, pose[:, :4])
+    level = model.project(q, np.column_stack([pose[:, :4], np.zeros((n, 2))]))
+    for field in ("quads", "depth", "base", "tip", "facing"):
+        assert np.array_equal(getattr(flat, field), getattr(level, field)), field
+
+
+def test_pitch_and_roll_foreshorten_the_open_hand():
+    """Pitching the flat open hand shortens it along the fingers by cos(pitch) and leaves
+    its breadth; rolling narrows the breadth by cos(roll) and leaves its length."""
+    model = ArticulatedModel(cardboard_hand(hand_length=160))
+    q = np.zeros(model.n_joints)
+
+    def extent(pose):
+        pts = model.project(q, pose).quads[0].reshape(-1, 2)
+        return np.ptp(pts[:, 0]), np.ptp(pts[:, 1])  # (breadth: x, length: y)
+
+    width, height = extent([100, 100, 0, 1, 0, 0])
+    w, h = extent([100, 100, 0, 1, 0, 0.6])
+    assert h == pytest.approx(height * np.cos(0.6), rel=1e-9) and w == pytest.approx(width)
+    w, h = extent([100, 100, 0, 1, 0.6, 0])
+    assert w == pytest.approx(width * np.cos(0.6), rel=1e-9) and h == pytest.approx(height)
+    # a bad pose width names the accepted layouts
+    with pytest.raises(ValueError, match=r"\(N, 6\) \[tx, ty, rotation_rad, scale, roll_rad"):
+        model.project(q, [1, 2, 3, 4, 5])
+
+
 def test_joint_limits_enforced_where_asked():
     model = ArticulatedModel(cardboard_hand())
     rng = np.random.default_rng(0)
