@@ -39,7 +39,7 @@ from hand.model.spec import ArticulatedSpec
 
 __all__ = [
     "KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS",
-    "TILT_SIGMA_RAD", "MAX_TILT_RAD",
+    "TILT_SIGMA_RAD", "MAX_TILT_RAD", "fit_covariance",
 ]  # fmt: skip
 
 #: Breadth ratios HB/HL tried by :func:`fit_to_keypoints` (adult hands span about 0.40-0.55).
@@ -350,6 +350,58 @@ def fit_state_to_keypoints(
     res = np.full(len(KEYPOINT_NAMES), np.nan)
     res[given] = np.hypot(*(pts[given] - kp[given]).T)
     return x, res, float(np.sqrt(np.nanmean(res**2)))
+
+
+def fit_covariance(
+    model: ArticulatedModel,
+    keypoints: np.ndarray,
+    x: np.ndarray,
+    sigma_px: float,
+    *,
+    rest_angles: np.ndarray | None = None,
+    prior_sigma_deg: float = 40.0,
+) -> np.ndarray:
+    """The Laplace approximation of the fit's posterior: ``sigma_px^2 (J^T J)^{-1}``.
+
+    ``J`` is the Jacobian of the fit's residuals (keypoints, and the weak pulls of the angles
+    and the tilt, all in pixels) at ``x``, by the forward differences of the fit itself: the
+    covariance of a Gaussian keypoint error of ``sigma_px`` per coordinate, linearised at the
+    fit (Doucet, Godsill and Andrieu 2000 propose from such a local linearisation of the
+    optimal importance distribution).
+
+    Parameters
+    ----------
+    model, keypoints, rest_angles, prior_sigma_deg
+        As in :func:`fit_state_to_keypoints`.
+    x : ndarray (4 + J,) or (6 + J,)
+        The fitted vector (:func:`fit_state_to_keypoints`' first result).
+    sigma_px : float
+        Keypoint error per coordinate, pixels.
+
+    Returns
+    -------
+    ndarray (len(x), len(x))
+        Symmetric positive definite (the pulls make it so).
+    """
+    if not (isinstance(sigma_px, int | float) and np.isfinite(sigma_px) and sigma_px > 0):
+        raise ValueError(f"sigma_px must be a positive number, got {sigma_px!r}")
+    kp = _check_keypoints(keypoints)
+    given = np.isfinite(kp).all(axis=1)
+    rest = np.zeros(model.n_joints) if rest_angles is None else np.asarray(rest_angles, float)
+    x = np.asarray(x, dtype=float)
+    n_pose = _n_pose(x.shape[0], model.n_joints)
+    rest = np.clip(rest, model.lower, model.upper)
+    step = np.concatenate(
+        [[1e-3, 1e-3, 1e-5, 1e-5], [1e-5] * (n_pose - 4), np.full(model.n_joints, 1e-3)]
+    )
+    # step away from an upper joint limit, as the fit does
+    upper = np.concatenate([[np.inf] * 4, [MAX_TILT_RAD] * (n_pose - 4), model.upper])
+    h = np.where(x + step > upper, -step, step)
+    probes = np.vstack([x, x + np.diag(h)])
+    r = _stacked_residuals(model, probes, kp[given], given, rest, prior_sigma_deg)
+    jac = ((r[1:] - r[0]) / h[:, None]).T
+    cov = float(sigma_px) ** 2 * np.linalg.inv(jac.T @ jac)
+    return 0.5 * (cov + cov.T)
 
 
 def start_poses(rest: np.ndarray) -> list[np.ndarray]:

@@ -23,8 +23,9 @@ from typing import Any
 import numpy as np
 
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
-from hand.tracking.keypoint_fit import fit_state_to_keypoints
+from hand.tracking.keypoint_fit import fit_covariance, fit_state_to_keypoints
 from hand.tracking.state_space import SCALED_POSES, StateSpace
+from smc.gaussian import GaussianKernel
 
 __all__ = ["KeypointLikelihood", "KeypointImportance"]
 
@@ -115,6 +116,13 @@ class KeypointImportance:
         Spread of the global pose (``sigma_tilt_rad``: of roll and pitch).
     max_rms_px : float
         A fit whose RMS keypoint residual exceeds this is not trusted (the frame is declined).
+    laplace_sigma_px : float, optional
+        Shape the spread by the fit: the covariance is the fit's Laplace approximation for
+        a keypoint error of this many pixels per coordinate
+        (:func:`hand.tracking.keypoint_fit.fit_covariance`: tight where the keypoints pin
+        the state down, wide where they leave it open), plus the diagonal of the sigmas
+        above (then a floor for what the linearisation misses). ``None`` (default): the
+        diagonal alone.
 
     Notes
     -----
@@ -135,6 +143,7 @@ class KeypointImportance:
         sigma_log_scale: float = 0.03,
         sigma_tilt_rad: float = 0.05,
         max_rms_px: float = 25.0,
+        laplace_sigma_px: float | None = None,
     ) -> None:
         if state_space.pose not in SCALED_POSES:
             raise ValueError(
@@ -143,6 +152,12 @@ class KeypointImportance:
             )
         if not (isinstance(max_rms_px, int | float) and max_rms_px > 0):
             raise ValueError(f"max_rms_px must be a positive number, got {max_rms_px!r}")
+        if laplace_sigma_px is not None and not (
+            isinstance(laplace_sigma_px, int | float) and laplace_sigma_px > 0
+        ):
+            raise ValueError(
+                f"laplace_sigma_px must be a positive number, got {laplace_sigma_px!r}"
+            )
         self.sd = state_space.state_sigmas(
             sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         )
@@ -156,16 +171,24 @@ class KeypointImportance:
         self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
         self._n_pose = state_space.pose_dim
         self.max_rms_px = float(max_rms_px)
-        self._memo: tuple[Any, np.ndarray | None] | None = None  # (observation, state)
+        self.laplace_sigma_px = None if laplace_sigma_px is None else float(laplace_sigma_px)
+        # fit vector -> state is affine: the pose columns as they are, the angles through the
+        # state space's articulation map (the identity in joint space)
+        p, art = self._n_pose, state_space.joint_angles_to_articulation
+        zero = art(np.zeros((1, model.n_joints)))
+        self._to_state = np.zeros((p + model.n_joints, state_space.dim))
+        self._to_state[:p, :p] = np.eye(p)
+        self._to_state[p:, p:] = art(np.eye(model.n_joints)) - zero
+        # (observation, (state, kernel) or None)
+        self._memo: tuple[Any, tuple[np.ndarray, GaussianKernel] | None] | None = None
 
-    def fitted_state(self, observation: Any) -> np.ndarray | None:
-        """The state fitted to the observation's keypoints (memoised per frame)."""
+    def _fit(self, observation: Any) -> tuple[np.ndarray, GaussianKernel] | None:
         # memoised per frame, so that sample and log_density see the same fit (a fit moves
         # the next frame's start)
         if self._memo is not None and self._memo[0] is observation:
             return self._memo[1]
         kp = _detected(observation)
-        state = None
+        found = None
         if kp is not None and np.isfinite(kp).all(axis=1).sum() >= 6:
             x, _, rms = fit_state_to_keypoints(self.model, kp, self._last)
             if rms <= self.max_rms_px:
@@ -173,21 +196,38 @@ class KeypointImportance:
                 p = self._n_pose
                 pose = np.concatenate([x[:3], [np.exp(x[3])], x[4:p]])[None]
                 state = self.state_space.from_render(x[None, p:], pose)[0]
-        self._memo = (observation, state)
-        return state
+                cov = np.diag(self.sd**2)
+                if self.laplace_sigma_px is not None:
+                    fit_cov = fit_covariance(self.model, kp, x, self.laplace_sigma_px)
+                    cov = cov + self._to_state.T @ fit_cov @ self._to_state
+                found = (state, GaussianKernel(cov, "keypoint importance covariance"))
+        self._memo = (observation, found)
+        return found
+
+    def fitted_state(self, observation: Any) -> np.ndarray | None:
+        """The state fitted to the observation's keypoints (memoised per frame)."""
+        found = self._fit(observation)
+        return None if found is None else found[0]
 
     def sample(self, n: int, observation: Any, rng: np.random.Generator) -> np.ndarray | None:
         """``n`` states around the fitted state, or ``None`` without a trusted fit."""
-        mean = self.fitted_state(observation)
-        if mean is None:
+        found = self._fit(observation)
+        if found is None:
             return None
-        return mean + rng.standard_normal((int(n), mean.shape[0])) * self.sd
+        mean, kernel = found
+        if self.laplace_sigma_px is None:  # the diagonal, drawn as it always was
+            return mean + rng.standard_normal((int(n), mean.shape[0])) * self.sd
+        return mean + kernel.noise(int(n), rng)
 
     def log_density(self, states: np.ndarray, observation: Any) -> np.ndarray | None:
-        """Diagonal-Gaussian log density ``(N,)``, or ``None`` without a trusted fit."""
-        mean = self.fitted_state(observation)
-        if mean is None:
+        """Gaussian log density ``(N,)``, or ``None`` without a trusted fit."""
+        found = self._fit(observation)
+        if found is None:
             return None
-        z = (np.asarray(states, dtype=float) - mean) / self.sd
-        norm = np.log(self.sd).sum() + 0.5 * len(mean) * np.log(2 * np.pi)
-        return -0.5 * (z**2).sum(axis=1) - norm
+        mean, kernel = found
+        x = np.asarray(states, dtype=float)
+        if self.laplace_sigma_px is None:  # the diagonal, evaluated as it always was
+            z = (x - mean) / self.sd
+            norm = np.log(self.sd).sum() + 0.5 * len(mean) * np.log(2 * np.pi)
+            return -0.5 * (z**2).sum(axis=1) - norm
+        return kernel.log_density_paired(x, mean)

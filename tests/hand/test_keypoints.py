@@ -177,3 +177,93 @@ def test_state_sigmas_per_column_and_named_errors():
     np.testing.assert_allclose(config.state_sigmas(6.0), [6.0, 6.0])
     with pytest.raises(ValueError, match="sigma_rotation_rad"):
         space.state_sigmas(5.0, 2.0, -0.1, 0.03)
+
+
+def test_weak_perspective_state_space_round_trips_and_refuses_what_it_cannot_hold():
+    names = tuple(f"j{i}" for i in range(3))
+    space = StateSpace.joint_space(names, pose="weak_perspective")
+    assert space.labels[:6] == ("tx", "ty", "rotation", "log_scale", "roll", "pitch")
+    pose = np.array([[10.0, 20.0, 0.3, 1.5, -0.2, 0.4]])
+    states = space.from_render(np.array([[1.0, 2.0, 3.0]]), pose)
+    np.testing.assert_allclose(states[0, :6], [10, 20, 0.3, np.log(1.5), -0.2, 0.4])
+    angles, back = space.to_render(states)
+    np.testing.assert_allclose(back, pose) and np.testing.assert_allclose(angles, [[1, 2, 3]])
+    # a similarity pose is a weak-perspective one facing the camera
+    np.testing.assert_allclose(space.from_render(angles, pose[:, :4])[0, 4:6], [0.0, 0.0])
+    np.testing.assert_allclose(space.state_sigmas(5.0, 2.0, 0.1, 0.03, 0.07)[:6],
+                               [2.0, 2.0, 0.1, 0.03, 0.07, 0.07])  # fmt: skip
+    similarity = StateSpace.joint_space(names, pose="similarity")
+    with pytest.raises(ValueError, match="cannot hold roll/pitch"):
+        similarity.from_render(angles, pose)
+    with pytest.raises(ValueError, match="sigma_tilt_rad"):
+        space.state_sigmas(5.0, 2.0, 0.1, 0.03, 0.0)
+
+
+def test_fit_with_tilt_recovers_a_hand_turned_out_of_the_image_plane():
+    model, angles, _, _ = _truth(pose_name="point")
+    pose = np.array([128.0, 128.0, 0.2, 1.0, 0.35, -0.45])
+    kp = model_keypoints(model.project(angles, pose))[0]
+    flat = np.concatenate([pose[:3] + [3, -2, 0.05], [0.0], named_pose("open")])
+    # the pull towards the true posture isolates the tilt (the default pull is towards the
+    # open hand)
+    _, _, rms_flat = fit_state_to_keypoints(model, kp, flat, rest_angles=angles)
+    tilted = np.concatenate([flat[:4], [0.0, 0.0], flat[4:]])
+    x, res, rms = fit_state_to_keypoints(model, kp, tilted, rest_angles=angles)
+    assert x.shape == (26,) and rms < 1.0 and rms_flat > 3.0
+    np.testing.assert_allclose(x[4:6], pose[4:6], atol=0.05)
+    with pytest.raises(ValueError, match="4 \\+ 20"):
+        fit_state_to_keypoints(model, kp, tilted[:25])
+
+
+def test_fit_covariance_is_the_inverse_gauss_newton_curvature():
+    from hand.tracking.keypoint_fit import fit_covariance
+
+    model, angles, pose, kp = _truth()
+    start = np.concatenate([pose[:3], [0.0], angles])
+    x, _, _ = fit_state_to_keypoints(model, kp, start)
+    cov = fit_covariance(model, kp, x, 2.0)
+    assert cov.shape == (24, 24) and np.all(np.linalg.eigvalsh(cov) > 0)
+    # a Gaussian error of 2 px per coordinate scales it as sigma^2
+    np.testing.assert_allclose(fit_covariance(model, kp, x, 4.0), 4.0 * cov, rtol=1e-12)
+    # translation is pinned by 21 points: its variance lies between sigma^2 / 21 (were it
+    # the only unknown) and sigma^2 (one point's)
+    assert 4.0 / 21 < cov[0, 0] < 4.0
+    # fewer points leave the state less certain
+    partial = kp.copy()
+    partial[[15, 16, 17, 18, 19, 20]] = np.nan  # the little finger
+    little = [4 + model.joint_names.index(n) for n in model.joint_names if "little" in n]
+    wide = fit_covariance(model, partial, x, 2.0)
+    # ... its joints then rest on the pull alone (40 deg, weighted by the 15 points given)
+    np.testing.assert_allclose(np.diag(wide)[little], 4.0 * 40.0**2 / 15, rtol=1e-6)
+    assert np.all(np.diag(wide)[little] > 3 * np.diag(cov)[little])
+    with pytest.raises(ValueError, match="sigma_px"):
+        fit_covariance(model, kp, x, 0.0)
+
+
+def test_laplace_keypoint_importance_draws_and_scores_its_own_gaussian():
+    model, angles, pose, kp = _truth()
+    space = StateSpace.joint_space(model.joint_names, pose="weak_perspective")
+    start = space.from_render(named_pose("open")[None], pose[None])[0]
+    imp = KeypointImportance(model, space, start, laplace_sigma_px=3.0, sigma_deg=0.5,
+                             sigma_translation_px=0.5, sigma_rotation_rad=0.01,
+                             sigma_log_scale=0.005, sigma_tilt_rad=0.01)  # fmt: skip
+    obs = Observation(np.zeros((8, 8), bool), np.zeros((8, 8), bool), (8, 8), keypoints=kp)
+    rng = np.random.default_rng(2)
+    draws = imp.sample(20000, obs, rng)
+    fitted = imp.fitted_state(obs)
+    cov = np.cov(draws.T)
+    _, kernel = imp._fit(obs)
+    tol = 5 * np.sqrt(np.diag(kernel.cov) / 2e4)
+    assert np.all(np.abs(draws.mean(axis=0) - fitted) < tol)
+    np.testing.assert_allclose(np.diag(cov), np.diag(kernel.cov), rtol=0.05)
+    # the density is the full-covariance normal
+    d = draws[:5] - fitted
+    expect = (-0.5 * np.einsum("ni,ij,nj->n", d, np.linalg.inv(kernel.cov), d)
+              - 0.5 * np.linalg.slogdet(2 * np.pi * kernel.cov)[1])  # fmt: skip
+    np.testing.assert_allclose(imp.log_density(draws[:5], obs), expect, rtol=1e-9)
+    # the covariance: the fit's Laplace approximation (joint space: the fit vector is the
+    # state) plus the diagonal floor
+    from hand.tracking.keypoint_fit import fit_covariance
+
+    x = np.concatenate([fitted[:6], fitted[6:]])
+    np.testing.assert_allclose(kernel.cov, fit_covariance(model, kp, x, 3.0) + np.diag(imp.sd**2))
