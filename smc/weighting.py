@@ -32,6 +32,7 @@ __all__ = [
     "log_mixture_density",
     "standard_log_weights",
     "marginal_log_weights",
+    "redraw_ancestors",
 ]
 
 #: The names accepted by ``ParticleFilter(weighting=...)``.
@@ -225,3 +226,55 @@ def marginal_log_weights(
     log_g = log_mixture_density(proposal_pairwise, new, log_g_mix, block)
     with np.errstate(invalid="ignore"):
         return (log_f - log_g) + log_likelihood - log_n
+
+
+def redraw_ancestors(
+    new: np.ndarray,
+    log_prev: np.ndarray,
+    transition_pairwise: Callable[[np.ndarray], np.ndarray],
+    rng: np.random.Generator,
+    block_size: int | None = None,
+) -> np.ndarray:
+    """A parent for each child from its conditional ``P(a = k | x_n) ∝ w^k p(x_n | x^k)``.
+
+    With the marginal weights the children target ``f(x) p(z | x)``; drawing each child's
+    parent from this conditional makes the pairs ``(x_n, a_n)`` target the joint
+    ``w^a p(x | x^a) p(z | x)`` with the same weights, so that moves which keep
+    ``p(x | parent) p(z | x)^b`` invariant (a tempered update) stay exact. A child drawn
+    far from its own parent (by an observation-driven proposal) gets the parent that
+    explains it best instead of keeping one that makes it nearly impossible.
+
+    Parameters
+    ----------
+    new : numpy.ndarray
+        ``(M, D)`` children.
+    log_prev : numpy.ndarray
+        ``(N,)`` normalised log weights of the previous particles.
+    transition_pairwise : callable
+        ``(B, D) -> (B, N)`` pairwise ``log p(new_block | previous)``.
+    rng : numpy.random.Generator
+        One uniform per child.
+    block_size : int, optional
+        Rows per block (default :func:`default_block_size` of ``N``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(M,)`` int64 indices into the previous particles.
+    """
+    n = log_prev.shape[0]
+    block = block_size or default_block_size(n)
+    u = rng.random(new.shape[0])
+
+    def draw(rows: slice) -> np.ndarray:
+        b = np.asarray(transition_pairwise(new[rows]), dtype=np.float64) + log_prev
+        peak = np.max(b, axis=1, keepdims=True)
+        if not np.all(np.isfinite(peak)):
+            raise ValueError("a child has zero prior density under every previous particle")
+        cdf = np.cumsum(np.exp(b - peak), axis=1)
+        pick = (cdf < (u[rows] * cdf[:, -1])[:, None]).sum(axis=1)
+        return np.minimum(pick, n - 1).astype(np.int64)
+
+    if new.shape[0] == 0:
+        return np.empty(0, dtype=np.int64)
+    return in_row_blocks(draw, new.shape[0], block)

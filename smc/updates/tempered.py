@@ -11,9 +11,10 @@ import numpy as np
 from smc._checks import positive_int
 from smc.logmath import log_sum_exp
 from smc.updates._tempering import Cloud, as_settings, temper
-from smc.updates.base import FrameContext, UpdateResult, require_methods, require_standard
+from smc.updates.base import FrameContext, UpdateResult, require_methods
 from smc.updates.importance import ImportanceUpdate
 from smc.updates.moves import MoveKernel, random_walk_metropolis
+from smc.weighting import WEIGHTINGS, marginal_log_weights, redraw_ancestors
 
 __all__ = ["TemperedUpdate", "CRITERIA"]
 
@@ -64,7 +65,15 @@ class TemperedUpdate:
 
     Notes
     -----
-    Requires ``weighting="standard"`` and a prior with ``log_density_paired``. Cost per
+    Requires a prior with ``log_density_paired``. With ``weighting="marginal"`` stage 0
+    weighs the children by the marginal (mixture) weights of :mod:`smc.weighting` and
+    redraws each child's parent from ``P(a | x) ∝ w^a p(x | x^a)``
+    (:func:`smc.weighting.redraw_ancestors`): the moves then keep ``p(x | a) p(z | x)^b``
+    invariant for the pairs the weights are for. That is what an observation-driven
+    proposal (:class:`smc.ObservationDrivenProposal`) needs: with the standard weights a
+    child drawn from the image is judged against the parent whose row it took, nearly
+    always a poor one, and dies; here it is judged against the mixture over all parents
+    and keeps the parent that explains it. Cost per
     frame: ``N`` likelihood evaluations for stage 1 plus ``N`` per MCMC move (reported as
     ``FrameDiagnostics.n_likelihood_evals``).
 
@@ -120,7 +129,8 @@ class TemperedUpdate:
     def check(
         self, *, initial: Any, prior: Any, likelihood: Any, proposal: Any, weighting: str
     ) -> None:
-        """Require the standard weighting and ``prior.log_density_paired``.
+        """Require ``prior.log_density_paired`` (and, for the marginal weighting, the
+        pairwise ``prior.log_density`` and ``proposal.log_density``).
 
         The arguments are those of :meth:`smc.updates.Update.check`.
 
@@ -131,7 +141,18 @@ class TemperedUpdate:
         TypeError
             If the prior lacks ``log_density_paired``.
         """
-        require_standard("TemperedUpdate", weighting)
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+        if weighting == "marginal":
+            require_methods(
+                prior, "prior", ["log_density"], "the marginal weights mix p over all parents"
+            )
+            require_methods(
+                proposal,
+                "proposal",
+                ["log_density"],
+                "the marginal weights mix q over all parents",
+            )
         require_methods(
             prior,
             "prior",
@@ -165,13 +186,17 @@ class TemperedUpdate:
         else:
             parents = ctx.parents
             assert parents is not None
+            ancestors = ctx.ancestors
             x = ctx.propose(parents)
 
             def transition(states: np.ndarray, parents: np.ndarray | None) -> np.ndarray:
                 assert parents is not None
                 return ctx.log_transition(states, parents)
 
-            log_w = ctx.base_log_weights(x, parents)
+            if ctx.weighting == "marginal":
+                log_w, parents, ancestors = _marginal_start(ctx, x)
+            else:
+                log_w = ctx.base_log_weights(x, parents)
         # stage 0, the proposal correction p / q: zero up to rounding with the bootstrap
         increment = float(log_sum_exp(log_w)) - ctx.log_carried_total
 
@@ -186,8 +211,10 @@ class TemperedUpdate:
 
         log_lik = ctx.log_likelihood(x)
         n = x.shape[0]
-        log_b = transition(x, ctx.parents) if self.n_moves > 0 else np.zeros(n)
-        cloud = Cloud(x, ctx.parents, ctx.ancestors, log_w, log_b, np.zeros(n), log_lik)
+        parents = None if ctx.is_first else parents
+        ancestors = None if ctx.is_first else ancestors
+        log_b = transition(x, parents) if self.n_moves > 0 else np.zeros(n)
+        cloud = Cloud(x, parents, ancestors, log_w, log_b, np.zeros(n), log_lik)
         inc, betas = temper(
             ctx, cloud, as_settings(self), evaluate, transition, np.arange(x.shape[1])
         )
@@ -205,3 +232,28 @@ class TemperedUpdate:
             f"TemperedUpdate(target_ess={self.target_ess}, criterion={self.criterion!r}, "
             f"n_moves={self.n_moves}, max_stages={self.max_stages}, scale={self.scale})"
         )
+
+
+def _marginal_start(
+    ctx: FrameContext, x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 0 with the marginal weights: ``(log w without the likelihood, parents,
+    ancestors)``, each child's parent redrawn from ``P(a | x) ∝ w^a p(x | x^a)``
+    (:func:`smc.weighting.redraw_ancestors`), so that the moves' targets
+    ``p(x | parent) p(z | x)^b`` are those of the joint the weights are for."""
+    prev = ctx.previous
+    assert prev is not None
+    old = prev.states
+    log_w = marginal_log_weights(
+        x,
+        np.zeros(x.shape[0]),
+        prev.log_weights,
+        ctx.resampled,
+        lambda b: ctx.prior.log_density(b, old),
+        lambda b: ctx.proposal.log_density(b, old, ctx.observation, ctx.prior),
+        ctx.block_size,
+    )
+    ancestors = redraw_ancestors(
+        x, prev.log_weights, lambda b: ctx.prior.log_density(b, old), ctx.rng, ctx.block_size
+    )
+    return log_w, old[ancestors], ancestors

@@ -50,6 +50,43 @@ def test_tempered_matches_kalman(proposal, threshold):
         assert c.resample_fraction == 0.0
 
 
+@pytest.mark.parametrize("proposal,threshold", [("random_walk", 0.5), ("random_walk", 1.0)])
+def test_tempered_with_marginal_weights_matches_kalman(proposal, threshold):
+    """Marginal stage-0 weights with the parents redrawn from P(a | x): still exact."""
+    c = compare_update_to_kalman(
+        SHARP,
+        proposal,
+        smc.TemperedUpdate(target_ess=0.5),
+        threshold,
+        n_particles=100,
+        n_frames=6,
+        weighting="marginal",
+    )
+    assert c.mean_stages > 2.0, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+    assert c.scaled_mse < 9.0, c
+
+
+def test_redrawn_ancestors_follow_their_conditional():
+    """P(a = k | x) ∝ w^k p(x | x^k): a child next to one parent gets that parent; the
+    frequencies over many draws match the conditional."""
+    from smc.weighting import redraw_ancestors
+
+    prior = smc.LinearGaussianPrior([[1.0]], [[1.0]])
+    old = np.array([[-3.0], [0.0], [3.0]])
+    log_prev = np.log([0.2, 0.3, 0.5])
+    new = np.full((20000, 1), 0.5)
+    a = redraw_ancestors(new, log_prev, lambda b: prior.log_density(b, old),
+                         np.random.default_rng(0), block_size=700)  # fmt: skip
+    p = np.exp(log_prev - 0.5 * (0.5 - old[:, 0]) ** 2)
+    p /= p.sum()
+    np.testing.assert_allclose(np.bincount(a, minlength=3) / len(a), p, atol=0.01)
+    far = redraw_ancestors(np.array([[6.0], [-6.0]]), log_prev,
+                           lambda b: prior.log_density(b, old), np.random.default_rng(1))
+    np.testing.assert_array_equal(far, [2, 0])
+
+
 @pytest.mark.slow
 def test_tempered_cess_matches_kalman_4d():
     c = compare_update_to_kalman(
@@ -197,11 +234,18 @@ def test_fixed_scale_and_no_moves_run_and_count():
         assert np.isfinite(res.log_evidence)
 
 
-def test_marginal_weighting_is_rejected_at_construction():
-    with pytest.raises(ValueError, match="TemperedUpdate supports weighting='standard' only"):
+def test_marginal_weighting_needs_pairwise_densities():
+    class PairedOnly:  # a prior with paired densities alone cannot mix over the parents
+        def sample(self, states, rng):
+            return SHARP.prior.sample(states, rng)
+
+        def log_density_paired(self, new, old):
+            return SHARP.prior.log_density_paired(new, old)
+
+    with pytest.raises(TypeError, match="log_density"):
         smc.ParticleFilter(
             initial=SHARP.initial,
-            prior=SHARP.prior,
+            prior=PairedOnly(),
             likelihood=SHARP.likelihood,
             weighting="marginal",
             update=smc.TemperedUpdate(),

@@ -90,9 +90,10 @@ def compare_update_to_kalman(
     n_frames: int,
     seeds: range = range(50),
     resampler: str = "systematic",
+    weighting: str = "standard",
 ) -> UpdateComparison:
     """Run the filter with ``update`` once per seed and summarise it against Kalman."""
     return UpdateComparison(**kalman_statistics(
-        model, proposal, "standard", resampler, ess_threshold, n_particles, n_frames, seeds,
+        model, proposal, weighting, resampler, ess_threshold, n_particles, n_frames, seeds,
         update=update,
     ))  # fmt: skip
