@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 #: The global pose's columns, in the order the model projects them (a prefix of these).
-POSE_LABELS: tuple[str, ...] = ("tx", "ty", "rotation", "scale")
+POSE_LABELS: tuple[str, ...] = ("tx", "ty", "rotation", "scale", "roll", "pitch")
 
 # summary keys written only by runs of a method with a smoother
 _SMOOTHER_KEYS = ("smoothed_mean_joint_error_deg", "smoothed_mean_tip_error_px", "smoother")

@@ -33,12 +33,18 @@ def test_missing_data_skips_locally_and_fails_on_ci(monkeypatch, tmp_path):
     assert require_shared_data() == tmp_path / "nowhere"
 
 
+#: Where the benchmarks write their runs (git-ignored), not sources.
+OUTPUTS = ROOT / "benchmarks" / "out"
+
+
 def test_nothing_hard_codes_this_machines_shared_folder():
     # the absolute path of the shared folder on the machine running the test, whatever it is
     machine_path = str((ROOT.parent / "shared").resolve())
     offenders = []
     for folder in ("tests", "benchmarks", "experiments", "hand", "smc", "docs"):
         for path in (ROOT / folder).rglob("*"):
+            if OUTPUTS in path.parents:  # what a benchmark wrote here records where it ran
+                continue
             if path.suffix in (".py", ".md", ".yaml") and machine_path in path.read_text(
                 encoding="utf-8"
             ):

@@ -71,19 +71,23 @@ methods:
   # weight 3, 10.2 at 5, no better at 8 or 12; weight 1 gave 14.2 px on the first 100
   # frames); it is sharp, so the tempered update needs more stages to meet it without
   # degenerating (4 -> 12 stages: lost at frame 15 -> held on the first 100 frames).
+  # The hand turns out of the image plane: a weak-perspective pose (roll and pitch); with
+  # it, and 600 particles, the first 120 frames (2 seeds) give a mean keypoint error of
+  # 7.2 px against 8.3 px with the similarity pose and 300 particles (7.9 px at 600).
   - name: fused
     state_space: joint
-    pose: similarity
+    pose: weak_perspective
     prior:
       name: heavy_tailed
       params: {sigma_deg: 8.0, tail_prob: 0.1, tail_scale: 4.0, reset_prob: 0.05,
-               sigma_translation_px: 8.0, sigma_rotation_rad: 0.12, sigma_log_scale: 0.02}
+               sigma_translation_px: 8.0, sigma_rotation_rad: 0.12, sigma_log_scale: 0.02,
+               sigma_tilt_rad: 0.08}
     proposal: {name: keypoint_driven, params: {fraction: 0.3}}
     likelihood:
       name: edge_silhouette
       params: {temperature: 64.0, keypoints: 5.0, keypoint_dof: 10.0}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 12}}
-    n_particles: 300
+    n_particles: 600
     ess_threshold: 1.0
     # a smoothed estimate beside the filtered one (backward simulation over the sequence;
     # its own generator, so the filtered results do not change)

@@ -533,3 +533,19 @@ def test_image_driven_proposals_need_similarity_and_no_partitions():
                                              "params": {"partitions": "branches"}})  # fmt: skip
     with pytest.raises(ValueError, match=r"recover.*does not factorise"):
         ExperimentConfig.model_validate(data)
+
+
+def test_weak_perspective_method_runs_and_writes_its_tilt(clip_dir, tmp_path):
+    data = _config(clip_dir)
+    method = data["methods"][0]
+    method.update(name="tilted", pose="weak_perspective",
+                  proposal={"name": "silhouette_driven", "params": {"fraction": 0.2}})  # fmt: skip
+    method["prior"]["params"]["sigma_tilt_rad"] = 0.02
+    result = run_experiment(config_from_dict(data), tmp_path / "out", progress=False)
+    record = result.records[0]
+    assert record.ok and record.summary.mean_tip_error_px < 0.1 * HL
+    frames = parse_csv((tmp_path / "out" / "tilted" / "frames.csv").read_text())
+    roll, pitch = (np.asarray(frames[c]) for c in ("est_roll", "est_pitch"))
+    # the rendered clip faces the camera: the tilt stays near the start's zero, yet moves
+    assert np.all(np.abs(roll) < 0.3) and np.all(np.abs(pitch) < 0.3)
+    assert np.abs(roll).max() > 0 and np.abs(pitch).max() > 0
