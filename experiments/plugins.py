@@ -574,6 +574,7 @@ def _keypoint_driven(
     sigma_tilt_rad: float = 0.05,
     max_rms_px: float = 25.0,
     laplace_sigma_px: float | None = None,
+    anchored: bool = False,
 ) -> Any:
     """ICONDENSATION with a keypoint detector: a ``fraction`` of the particles around the
     state fitted to the frame's detected keypoints, the rest from the dynamics, weighted by
@@ -584,7 +585,7 @@ def _keypoint_driven(
         model, state_space, initial_state, sigma_deg=sigma_deg,
         sigma_translation_px=sigma_translation_px, sigma_rotation_rad=sigma_rotation_rad,
         sigma_log_scale=sigma_log_scale, sigma_tilt_rad=sigma_tilt_rad, max_rms_px=max_rms_px,
-        laplace_sigma_px=laplace_sigma_px,
+        laplace_sigma_px=laplace_sigma_px, anchored=anchored,
     )  # fmt: skip
     return smc.ObservationDrivenProposal(importance, fraction)
 

@@ -110,6 +110,13 @@ class ObservationDrivenProposal:
                 children[from_image] = drawn
         return children
 
+    def recenter(self, particles: Any) -> None:
+        """Pass the filter's weighted set before the frame on to the importance function,
+        when it takes one (:class:`smc.interfaces.Recentred`; otherwise nothing)."""
+        follow = getattr(self.importance, "recenter", None)
+        if callable(follow):
+            follow(particles)
+
     def _mix(self, log_p: np.ndarray, log_g: np.ndarray | None) -> np.ndarray:
         if log_g is None or self.fraction == 0.0:
             return log_p

@@ -227,6 +227,23 @@ def _render_pose(x: np.ndarray, n_pose: int) -> np.ndarray:
     return np.column_stack([x[:, :3], np.exp(x[:, 3]), x[:, 4:n_pose]])
 
 
+def _anchor_rows(
+    anchor: tuple[np.ndarray, np.ndarray], size: int, sigma_px: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(mean, scale)`` residual rows ``(x - mean) * sigma_px / sigmas`` of an anchor."""
+    mean, sigmas = (np.asarray(a, dtype=float) for a in anchor)
+    if mean.shape != (size,) or sigmas.shape != (size,):
+        raise ValueError(
+            f"anchor must be (mean, sigmas) of shape ({size},) each, got {mean.shape} and "
+            f"{sigmas.shape}"
+        )
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(sigmas)) and np.all(sigmas > 0)):
+        raise ValueError("anchor: the mean must be finite and the sigmas positive")
+    if not (isinstance(sigma_px, int | float) and np.isfinite(sigma_px) and sigma_px > 0):
+        raise ValueError(f"sigma_px must be a positive number, got {sigma_px!r}")
+    return mean, float(sigma_px) / sigmas
+
+
 def _stacked_residuals(
     model: ArticulatedModel,
     x: np.ndarray,
@@ -234,14 +251,19 @@ def _stacked_residuals(
     given: np.ndarray,
     rest: np.ndarray,
     prior_sigma_deg: float,
+    anchor: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Residuals of M parameter vectors at once: ``(M, P + J) -> (M, 2 G + J + P - 4)``."""
+    """Residuals of M parameter vectors at once: ``(M, P + J) -> (M, 2 G + J + P - 4)``,
+    then ``P + J`` more with an ``anchor`` ``(mean, scale)``: ``(x - mean) * scale``."""
     n_pose = x.shape[1] - model.n_joints
     pts = model_keypoints(model.project(x[:, n_pose:], _render_pose(x, n_pose)))[:, given]
     weight = np.sqrt(given.sum())
     prior = weight * (x[:, n_pose:] - rest) / prior_sigma_deg
     tilt = weight * x[:, 4:n_pose] / TILT_SIGMA_RAD
-    return np.concatenate([(pts - target).reshape(len(x), -1), prior, tilt], axis=1)
+    rows = [(pts - target).reshape(len(x), -1), prior, tilt]
+    if anchor is not None:
+        rows.append((x - anchor[0]) * anchor[1])
+    return np.concatenate(rows, axis=1)
 
 
 def _solve(
@@ -252,6 +274,7 @@ def _solve(
     rest: np.ndarray,
     prior_sigma_deg: float,
     max_nfev: int = 300,
+    anchor: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, np.ndarray]:
     """Bounded least squares from ``x0``; the Jacobian by forward differences, all columns
     projected in one call (the model is vectorised over poses)."""
@@ -265,13 +288,13 @@ def _solve(
     )
 
     def fun(x: np.ndarray) -> np.ndarray:
-        return _stacked_residuals(model, x[None], target, given, rest, prior_sigma_deg)[0]
+        return _stacked_residuals(model, x[None], target, given, rest, prior_sigma_deg, anchor)[0]
 
     def jac(x: np.ndarray) -> np.ndarray:
         # step away from an upper bound so every probe stays feasible
         h = np.where(x + step > upper, -step, step)
         probes = np.vstack([x, x + np.diag(h)])
-        r = _stacked_residuals(model, probes, target, given, rest, prior_sigma_deg)
+        r = _stacked_residuals(model, probes, target, given, rest, prior_sigma_deg, anchor)
         return ((r[1:] - r[0]) / h[:, None]).T
 
     # strictly inside the bounds (least_squares needs a feasible start)
@@ -293,6 +316,8 @@ def fit_state_to_keypoints(
     rest_angles: np.ndarray | None = None,
     prior_sigma_deg: float = 40.0,
     max_nfev: int = 60,
+    anchor: tuple[np.ndarray, np.ndarray] | None = None,
+    sigma_px: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Refit pose and joint angles of a model of known proportions.
 
@@ -317,6 +342,14 @@ def fit_state_to_keypoints(
         As in :func:`fit_to_keypoints`.
     max_nfev : int
         Most residual evaluations.
+    anchor : (mean, sigmas), optional
+        A Gaussian belief about the vector before this frame (for a tracker, the
+        dynamics' prediction), laid out as ``start``: the fit then maximises keypoints
+        times this Gaussian, the keypoint error being ``sigma_px`` per coordinate. What the
+        keypoints leave open (a finger bent towards the camera, the sign of a tilt, scale
+        against tilt) then stays where the belief has it, instead of wandering.
+    sigma_px : float
+        The keypoint error the anchor is weighed against (used only with ``anchor``).
 
     Returns
     -------
@@ -342,8 +375,12 @@ def fit_state_to_keypoints(
             for roll in (-0.4, 0.4)
             for pitch in (-0.4, 0.4)
         ]
+    pull = None if anchor is None else _anchor_rows(anchor, start.shape[0], sigma_px)
     _, x = min(
-        (_solve(model, kp[given], given, s, rest, prior_sigma_deg, max_nfev) for s in starts),
+        (
+            _solve(model, kp[given], given, s, rest, prior_sigma_deg, max_nfev, pull)
+            for s in starts
+        ),
         key=lambda cx: cx[0],
     )
     pts = model_keypoints(model.project(x[n_pose:], _render_pose(x[None], n_pose)))[0]
@@ -360,6 +397,7 @@ def fit_covariance(
     *,
     rest_angles: np.ndarray | None = None,
     prior_sigma_deg: float = 40.0,
+    anchor: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """The Laplace approximation of the fit's posterior: ``sigma_px^2 (J^T J)^{-1}``.
 
@@ -371,8 +409,9 @@ def fit_covariance(
 
     Parameters
     ----------
-    model, keypoints, rest_angles, prior_sigma_deg
-        As in :func:`fit_state_to_keypoints`.
+    model, keypoints, rest_angles, prior_sigma_deg, anchor
+        As in :func:`fit_state_to_keypoints` (with an anchor, its Gaussian is part of the
+        posterior approximated).
     x : ndarray (4 + J,) or (6 + J,)
         The fitted vector (:func:`fit_state_to_keypoints`' first result).
     sigma_px : float
@@ -398,7 +437,8 @@ def fit_covariance(
     upper = np.concatenate([[np.inf] * 4, [MAX_TILT_RAD] * (n_pose - 4), model.upper])
     h = np.where(x + step > upper, -step, step)
     probes = np.vstack([x, x + np.diag(h)])
-    r = _stacked_residuals(model, probes, kp[given], given, rest, prior_sigma_deg)
+    pull = None if anchor is None else _anchor_rows(anchor, x.shape[0], sigma_px)
+    r = _stacked_residuals(model, probes, kp[given], given, rest, prior_sigma_deg, pull)
     jac = ((r[1:] - r[0]) / h[:, None]).T
     cov = float(sigma_px) ** 2 * np.linalg.inv(jac.T @ jac)
     return 0.5 * (cov + cov.T)

@@ -123,6 +123,15 @@ class KeypointImportance:
         the state down, wide where they leave it open), plus the diagonal of the sigmas
         above (then a floor for what the linearisation misses). ``None`` (default): the
         diagonal alone.
+    anchored : bool
+        Fit the keypoints *and* the filter's belief before the frame (the Gaussian
+        linearisation of the optimal importance function, Doucet, Godsill & Andrieu 2000):
+        before every frame :meth:`recenter` receives the weighted set, and the fit
+        maximises the keypoint term (``laplace_sigma_px``, required) times a Gaussian
+        around the set's mean with the set's spread plus the sigmas above (the dynamics'
+        step, so set them to the prior's). The draws are the Laplace approximation of that
+        product, no floor added: where the keypoints say nothing they follow the dynamics
+        instead of the fit's wandering. Joint-space states only.
 
     Notes
     -----
@@ -144,6 +153,7 @@ class KeypointImportance:
         sigma_tilt_rad: float = 0.05,
         max_rms_px: float = 25.0,
         laplace_sigma_px: float | None = None,
+        anchored: bool = False,
     ) -> None:
         if state_space.pose not in SCALED_POSES:
             raise ValueError(
@@ -172,6 +182,13 @@ class KeypointImportance:
         self._n_pose = state_space.pose_dim
         self.max_rms_px = float(max_rms_px)
         self.laplace_sigma_px = None if laplace_sigma_px is None else float(laplace_sigma_px)
+        self.anchored = bool(anchored)
+        if self.anchored and (self.laplace_sigma_px is None or state_space.kind != "joint"):
+            raise ValueError(
+                "anchored needs laplace_sigma_px (the keypoint error the belief is weighed "
+                "against) and a joint-space state (state_space: joint)"
+            )
+        self._anchor: tuple[np.ndarray, np.ndarray] | None = None
         # fit vector -> state is affine: the pose columns as they are, the angles through the
         # state space's articulation map (the identity in joint space)
         p, art = self._n_pose, state_space.joint_angles_to_articulation
@@ -182,6 +199,21 @@ class KeypointImportance:
         # (observation, (state, kernel) or None)
         self._memo: tuple[Any, tuple[np.ndarray, GaussianKernel] | None] | None = None
 
+    def recenter(self, particles: Any) -> None:
+        """Take the filter's weighted set before the frame (:class:`smc.Recentred`; only an
+        ``anchored`` importance function uses it)."""
+        if not self.anchored or particles is None:
+            return
+        states = np.asarray(particles.states, dtype=float)
+        w = np.exp(particles.log_weights - np.max(particles.log_weights))
+        w /= w.sum()
+        mean = w @ states
+        spread = np.sqrt(w @ (states - mean) ** 2 + self.sd**2)
+        angles, pose = self.state_space.to_render(mean[None])
+        vector = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
+        # joint space: the fit vector is the state, column for column
+        self._anchor = (vector, spread)
+
     def _fit(self, observation: Any) -> tuple[np.ndarray, GaussianKernel] | None:
         # memoised per frame, so that sample and log_density see the same fit (a fit moves
         # the next frame's start)
@@ -190,7 +222,11 @@ class KeypointImportance:
         kp = _detected(observation)
         found = None
         if kp is not None and np.isfinite(kp).all(axis=1).sum() >= 6:
-            x, _, rms = fit_state_to_keypoints(self.model, kp, self._last)
+            anchor = self._anchor if self.anchored else None
+            start = self._last if anchor is None else anchor[0]
+            x, _, rms = fit_state_to_keypoints(
+                self.model, kp, start, anchor=anchor, sigma_px=self.laplace_sigma_px or 1.0
+            )
             if rms <= self.max_rms_px:
                 self._last = x
                 p = self._n_pose
@@ -198,8 +234,10 @@ class KeypointImportance:
                 state = self.state_space.from_render(x[None, p:], pose)[0]
                 cov = np.diag(self.sd**2)
                 if self.laplace_sigma_px is not None:
-                    fit_cov = fit_covariance(self.model, kp, x, self.laplace_sigma_px)
-                    cov = cov + self._to_state.T @ fit_cov @ self._to_state
+                    fit_cov = fit_covariance(self.model, kp, x, self.laplace_sigma_px,
+                                             anchor=anchor)  # fmt: skip
+                    fit_cov = self._to_state.T @ fit_cov @ self._to_state
+                    cov = fit_cov if anchor is not None else cov + fit_cov
                 found = (state, GaussianKernel(cov, "keypoint importance covariance"))
         self._memo = (observation, found)
         return found

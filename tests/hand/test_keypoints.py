@@ -267,3 +267,49 @@ def test_laplace_keypoint_importance_draws_and_scores_its_own_gaussian():
 
     x = np.concatenate([fitted[:6], fitted[6:]])
     np.testing.assert_allclose(kernel.cov, fit_covariance(model, kp, x, 3.0) + np.diag(imp.sd**2))
+
+
+def test_anchored_fit_keeps_what_the_points_leave_open_at_the_belief():
+    from hand.tracking.keypoint_fit import fit_covariance
+
+    model, angles, pose, kp = _truth()
+    partial = kp.copy()
+    partial[[17, 18, 19, 20]] = np.nan  # the little finger's last three joints and tip
+    little = [4 + model.joint_names.index(n) for n in model.joint_names
+              if n.startswith("little") and "abd" not in n]  # fmt: skip
+    start = np.concatenate([pose[:3], [0.0], angles])
+    belief = start.copy()
+    belief[little] = 30.0  # what the tracker believed of the little finger
+    sigmas = np.full(24, 5.0)
+    x, _, _ = fit_state_to_keypoints(model, partial, start, anchor=(belief, sigmas), sigma_px=2.0)
+    free, _, _ = fit_state_to_keypoints(model, partial, start)
+    # unanchored, the weak pull takes the unseen joints towards the open hand; anchored, they
+    # stay near the belief (its 5 deg against the pull's 40 deg, weighted by 17 points)
+    assert np.all(np.abs(x[little] - 30.0) < 5.0) and np.all(np.abs(free[little]) < 10.0)
+    cov = fit_covariance(model, partial, x, 2.0, anchor=(belief, sigmas))
+    # an unseen joint's variance: the belief's and the pull's precisions added (degrees^2)
+    pip = 4 + model.joint_names.index("little_pip")
+    expect = 1.0 / (1.0 / 5.0**2 + 17 / (2.0**2 * 40.0**2))
+    assert cov[pip, pip] == pytest.approx(expect, rel=1e-6)
+    with pytest.raises(ValueError, match="anchor must be"):
+        fit_state_to_keypoints(model, kp, start, anchor=(belief[:5], sigmas))
+
+
+def test_anchored_importance_follows_the_recentred_set():
+    model, angles, pose, kp = _truth()
+    space = StateSpace.joint_space(model.joint_names, pose="similarity")
+    start = space.from_render(angles[None], pose[None])[0]
+    with pytest.raises(ValueError, match="anchored needs laplace_sigma_px"):
+        KeypointImportance(model, space, start, anchored=True)
+    imp = KeypointImportance(model, space, start, anchored=True, laplace_sigma_px=3.0)
+    obs = Observation(np.zeros((8, 8), bool), np.zeros((8, 8), bool), (8, 8), keypoints=kp)
+
+    class Set:  # a weighted set: every particle at the belief
+        states = np.repeat(start[None] + np.r_[5.0, 0, 0, 0, np.zeros(20)], 4, axis=0)
+        log_weights = np.zeros(4)
+
+    imp.recenter(Set())
+    shifted = imp.fitted_state(obs)
+    free = KeypointImportance(model, space, start, laplace_sigma_px=3.0).fitted_state(obs)
+    # the belief 5 px to the right pulls the fit's translation that way, against the points
+    assert 0.0 < shifted[0] - free[0] < 5.0

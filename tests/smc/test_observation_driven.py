@@ -95,3 +95,30 @@ def test_product_likelihood_weights_terms():
     np.testing.assert_allclose(both.log_likelihood(x, np.ones(1)), expect)
     with pytest.raises(ValueError, match=r"terms\[0\] weight"):
         smc.ProductLikelihood([(a, 0.0)])
+
+
+def test_recenter_reaches_an_importance_function_that_takes_it():
+    seen = []
+
+    class Following:
+        def sample(self, n, observation, rng):
+            return np.zeros((n, 1))
+
+        def log_density(self, states, observation):
+            return np.zeros(states.shape[0])
+
+        def recenter(self, particles):
+            seen.append(None if particles is None else particles.states.shape)
+
+    pf = smc.ParticleFilter(
+        initial=smc.GaussianInitial([0.0], 1.0),
+        prior=smc.LinearGaussianPrior(1.0, 1.0),
+        likelihood=smc.LinearGaussianLikelihood(1.0, 1.0),
+        proposal=smc.ObservationDrivenProposal(Following(), 0.5),
+        n_particles=8,
+        seed=0,
+    )
+    pf.run(np.zeros((3, 1)))
+    assert seen == [None, (8, 1), (8, 1)]
+    # an importance function without recenter is left alone
+    smc.ObservationDrivenProposal(NearObservation(), 0.5).recenter(None)
