@@ -71,9 +71,11 @@ methods:
   # weight 3, 10.2 at 5, no better at 8 or 12; weight 1 gave 14.2 px on the first 100
   # frames); it is sharp, so the tempered update needs more stages to meet it without
   # degenerating (4 -> 12 stages: lost at frame 15 -> held on the first 100 frames).
-  # The hand turns out of the image plane: a weak-perspective pose (roll and pitch); with
-  # it, and 600 particles, the first 120 frames (2 seeds) give a mean keypoint error of
-  # 7.2 px against 8.3 px with the similarity pose and 300 particles (7.9 px at 600).
+  # The hand turns out of the image plane: a weak-perspective pose (roll and pitch). What
+  # then limits the estimate is how well the moves explore the sharp posterior, not the
+  # particle count (first 120 frames, 2 seeds, mean keypoint error: similarity pose, 300
+  # particles, 2 moves 8.3 px; weak perspective 8.0-8.3; + 600 particles 7.2, 1200 7.4;
+  # 8 moves per stage with 300 particles 6.8, 16 moves 7.0; docs/results.md).
   - name: fused
     state_space: joint
     pose: weak_perspective
@@ -86,8 +88,8 @@ methods:
     likelihood:
       name: edge_silhouette
       params: {temperature: 64.0, keypoints: 5.0, keypoint_dof: 10.0}
-    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 12}}
-    n_particles: 600
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 8, max_stages: 12}}
+    n_particles: 300
     ess_threshold: 1.0
     # a smoothed estimate beside the filtered one (backward simulation over the sequence;
     # its own generator, so the filtered results do not change)
