@@ -26,12 +26,17 @@ def _cases() -> list:
     for proposal in ("bootstrap", "random_walk"):
         for threshold in (0.0, 0.5, 1.0):
             marks = () if (proposal, threshold) in FAST else (pytest.mark.slow,)
-            out.append(pytest.param(proposal, threshold, marks=marks, id=f"{proposal}-{threshold}"))
+            out.append(pytest.param(proposal, threshold, "standard", marks=marks,
+                                    id=f"{proposal}-{threshold}"))  # fmt: skip
+    # marginal stage-0 weights with the parents redrawn from P(a | x): still exact
+    for threshold in (0.5, 1.0):
+        out.append(pytest.param("random_walk", threshold, "marginal",
+                                id=f"random_walk-{threshold}-marginal"))  # fmt: skip
     return out
 
 
-@pytest.mark.parametrize("proposal,threshold", _cases())
-def test_tempered_matches_kalman(proposal, threshold):
+@pytest.mark.parametrize("proposal,threshold,weighting", _cases())
+def test_tempered_matches_kalman(proposal, threshold, weighting):
     c = compare_update_to_kalman(
         SHARP,
         proposal,
@@ -39,6 +44,7 @@ def test_tempered_matches_kalman(proposal, threshold):
         threshold,
         n_particles=100,
         n_frames=4 if threshold == 0.0 else 6,
+        weighting=weighting,
     )
     assert c.mean_stages > 2.0, c  # the likelihood is sharp: tempering really happens
     assert c.evidence_ok, c
@@ -48,24 +54,6 @@ def test_tempered_matches_kalman(proposal, threshold):
         assert c.resample_fraction == 1.0
     if threshold == 0.0:
         assert c.resample_fraction == 0.0
-
-
-@pytest.mark.parametrize("proposal,threshold", [("random_walk", 0.5), ("random_walk", 1.0)])
-def test_tempered_with_marginal_weights_matches_kalman(proposal, threshold):
-    """Marginal stage-0 weights with the parents redrawn from P(a | x): still exact."""
-    c = compare_update_to_kalman(
-        SHARP,
-        proposal,
-        smc.TemperedUpdate(target_ess=0.5),
-        threshold,
-        n_particles=100,
-        n_frames=6,
-        weighting="marginal",
-    )
-    assert c.mean_stages > 2.0, c
-    assert c.evidence_ok, c
-    assert c.means_ok, c
-    assert c.scaled_mse < 9.0, c
 
 
 def test_redrawn_ancestors_follow_their_conditional():
