@@ -137,9 +137,10 @@ class TemperedUpdate:
         Raises
         ------
         ValueError
-            If ``weighting != "standard"``.
+            If ``weighting`` is not one of :data:`smc.weighting.WEIGHTINGS`.
         TypeError
-            If the prior lacks ``log_density_paired``.
+            If the prior lacks ``log_density_paired`` (or, for the marginal weighting, the
+            prior or the proposal lacks the pairwise ``log_density``).
         """
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
