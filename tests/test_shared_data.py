@@ -52,12 +52,14 @@ def test_nothing_hard_codes_this_machines_shared_folder():
     assert not offenders, offenders
 
 
-def test_display_path_has_no_machine_part(monkeypatch):
+def test_display_path_has_no_machine_part(monkeypatch, tmp_path):
     monkeypatch.delenv("HANDSMC_SHARED_DATA", raising=False)
     assert display_path(ROOT.parent / "shared" / "data" / "real_glove") == (
         "../shared/data/real_glove"
     )
     assert display_path(ROOT / "benchmarks" / "out") == "benchmarks/out"
-    monkeypatch.setenv("HANDSMC_SHARED_DATA", "/srv/somewhere/real_glove")
-    assert display_path("/srv/somewhere/real_glove") == "$HANDSMC_SHARED_DATA"
-    assert display_path("/srv/other/x/y") == ".../x/y"
+    # folders outside the clone (the test's own temporary folder, wherever it lies)
+    somewhere = tmp_path / "somewhere" / "real_glove"
+    monkeypatch.setenv("HANDSMC_SHARED_DATA", str(somewhere))
+    assert display_path(somewhere) == "$HANDSMC_SHARED_DATA"
+    assert display_path(tmp_path / "other" / "x" / "y") == ".../x/y"
