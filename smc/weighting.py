@@ -191,6 +191,7 @@ def marginal_log_weights(
     transition_pairwise: Callable[[np.ndarray], np.ndarray],
     proposal_pairwise: Callable[[np.ndarray], np.ndarray],
     block_size: int | None = None,
+    log_f: np.ndarray | None = None,
 ) -> np.ndarray:
     """Marginal (mixture) log weights ``-log N + log f(x_n) - log g(x_n) + log p(z | x_n)``.
 
@@ -210,6 +211,9 @@ def marginal_log_weights(
         ``log q(new_block | previous)``.
     block_size : int, optional
         Rows per block (default :func:`default_block_size` of ``N``).
+    log_f : numpy.ndarray, optional
+        ``(N,)`` ``log f(x_n)`` when already computed (:func:`redraw_ancestors` returns
+        it); ``transition_pairwise`` is then not called.
 
     Returns
     -------
@@ -220,7 +224,8 @@ def marginal_log_weights(
     log_n = math.log(n)
     block = block_size or default_block_size(n)
     # f: the predictive mixture under the previous weights
-    log_f = log_mixture_density(transition_pairwise, new, log_prev, block)
+    if log_f is None:
+        log_f = log_mixture_density(transition_pairwise, new, log_prev, block)
     # g: the mixture the children were really drawn from
     log_g_mix = log_prev if resampled else np.full(n, -log_n)
     log_g = log_mixture_density(proposal_pairwise, new, log_g_mix, block)
@@ -234,7 +239,7 @@ def redraw_ancestors(
     transition_pairwise: Callable[[np.ndarray], np.ndarray],
     rng: np.random.Generator,
     block_size: int | None = None,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """A parent for each child from its conditional ``P(a = k | x_n) ∝ w^k p(x_n | x^k)``.
 
     With the marginal weights the children target ``f(x) p(z | x)``; drawing each child's
@@ -259,22 +264,25 @@ def redraw_ancestors(
 
     Returns
     -------
-    numpy.ndarray
+    ancestors : numpy.ndarray
         ``(M,)`` int64 indices into the previous particles.
+    log_f : numpy.ndarray
+        ``(M,)`` ``log sum_k w^k p(x_n | x^k)``, the normaliser of each conditional (the
+        predictive mixture of :func:`marginal_log_weights`, computed on the way).
     """
     n = log_prev.shape[0]
     block = block_size or default_block_size(n)
     u = rng.random(new.shape[0])
 
-    def draw(rows: slice) -> np.ndarray:
+    def draw(rows: slice) -> tuple[np.ndarray, np.ndarray]:
         b = np.asarray(transition_pairwise(new[rows]), dtype=np.float64) + log_prev
         peak = np.max(b, axis=1, keepdims=True)
         if not np.all(np.isfinite(peak)):
             raise ValueError("a child has zero prior density under every previous particle")
         cdf = np.cumsum(np.exp(b - peak), axis=1)
         pick = (cdf < (u[rows] * cdf[:, -1])[:, None]).sum(axis=1)
-        return np.minimum(pick, n - 1).astype(np.int64)
+        return np.minimum(pick, n - 1).astype(np.int64), np.log(cdf[:, -1]) + peak[:, 0]
 
     if new.shape[0] == 0:
-        return np.empty(0, dtype=np.int64)
+        return np.empty(0, dtype=np.int64), np.empty(0)
     return in_row_blocks(draw, new.shape[0], block)

@@ -27,6 +27,7 @@ from hand.model.spec import ArticulatedSpec
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -266,6 +267,32 @@ def _stacked_residuals(
     return np.concatenate(rows, axis=1)
 
 
+def _bounds(model: ArticulatedModel, n_pose: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of a fit vector: free similarity, bounded tilt, joint limits."""
+    tilt = [MAX_TILT_RAD] * (n_pose - 4)
+    lower = np.concatenate([[-np.inf] * 4, np.negative(tilt), model.lower])
+    upper = np.concatenate([[np.inf] * 4, tilt, model.upper])
+    return lower, upper
+
+
+def _jacobian(
+    model: ArticulatedModel,
+    x: np.ndarray,
+    upper: np.ndarray,
+    residuals: Any,
+) -> np.ndarray:
+    """Forward-difference Jacobian of ``residuals((M, P + J)) -> (M, R)`` at ``x``, all
+    columns projected in one call (the model is vectorised over poses)."""
+    n_pose = x.shape[0] - model.n_joints
+    step = np.concatenate(
+        [[1e-3, 1e-3, 1e-5, 1e-5], [1e-5] * (n_pose - 4), np.full(model.n_joints, 1e-3)]
+    )
+    # step away from an upper bound so every probe stays feasible
+    h = np.where(x + step > upper, -step, step)
+    r = residuals(np.vstack([x, x + np.diag(h)]))
+    return ((r[1:] - r[0]) / h[:, None]).T
+
+
 def _solve(
     model: ArticulatedModel,
     target: np.ndarray,
@@ -276,26 +303,13 @@ def _solve(
     max_nfev: int = 300,
     anchor: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, np.ndarray]:
-    """Bounded least squares from ``x0``; the Jacobian by forward differences, all columns
-    projected in one call (the model is vectorised over poses)."""
+    """Bounded least squares from ``x0``, the Jacobian by :func:`_jacobian`."""
     n_pose = _n_pose(len(x0), model.n_joints)
     rest = np.clip(rest, model.lower, model.upper)
-    tilt = [MAX_TILT_RAD] * (n_pose - 4)
-    lower = np.concatenate([[-np.inf] * 4, np.negative(tilt), model.lower])
-    upper = np.concatenate([[np.inf] * 4, tilt, model.upper])
-    step = np.concatenate(
-        [[1e-3, 1e-3, 1e-5, 1e-5], [1e-5] * (n_pose - 4), np.full(model.n_joints, 1e-3)]
-    )
+    lower, upper = _bounds(model, n_pose)
 
-    def fun(x: np.ndarray) -> np.ndarray:
-        return _stacked_residuals(model, x[None], target, given, rest, prior_sigma_deg, anchor)[0]
-
-    def jac(x: np.ndarray) -> np.ndarray:
-        # step away from an upper bound so every probe stays feasible
-        h = np.where(x + step > upper, -step, step)
-        probes = np.vstack([x, x + np.diag(h)])
-        r = _stacked_residuals(model, probes, target, given, rest, prior_sigma_deg, anchor)
-        return ((r[1:] - r[0]) / h[:, None]).T
+    def residuals(x: np.ndarray) -> np.ndarray:
+        return _stacked_residuals(model, x, target, given, rest, prior_sigma_deg, anchor)
 
     # strictly inside the bounds (least_squares needs a feasible start)
     inner = 1e-9 * (n_pose > 4)
@@ -304,7 +318,14 @@ def _solve(
         np.clip(x0[4:n_pose], -MAX_TILT_RAD + inner, MAX_TILT_RAD - inner),
         np.clip(x0[n_pose:], model.lower, model.upper),
     ])  # fmt: skip
-    sol = least_squares(fun, x0, jac=jac, bounds=(lower, upper), x_scale="jac", max_nfev=max_nfev)
+    sol = least_squares(
+        lambda x: residuals(x[None])[0],
+        x0,
+        jac=lambda x: _jacobian(model, x, upper, residuals),
+        bounds=(lower, upper),
+        x_scale="jac",
+        max_nfev=max_nfev,
+    )
     return float(sol.cost), sol.x
 
 
@@ -430,16 +451,15 @@ def fit_covariance(
     x = np.asarray(x, dtype=float)
     n_pose = _n_pose(x.shape[0], model.n_joints)
     rest = np.clip(rest, model.lower, model.upper)
-    step = np.concatenate(
-        [[1e-3, 1e-3, 1e-5, 1e-5], [1e-5] * (n_pose - 4), np.full(model.n_joints, 1e-3)]
-    )
-    # step away from an upper joint limit, as the fit does
-    upper = np.concatenate([[np.inf] * 4, [MAX_TILT_RAD] * (n_pose - 4), model.upper])
-    h = np.where(x + step > upper, -step, step)
-    probes = np.vstack([x, x + np.diag(h)])
     pull = None if anchor is None else _anchor_rows(anchor, x.shape[0], sigma_px)
-    r = _stacked_residuals(model, probes, kp[given], given, rest, prior_sigma_deg, pull)
-    jac = ((r[1:] - r[0]) / h[:, None]).T
+    jac = _jacobian(
+        model,
+        x,
+        _bounds(model, n_pose)[1],
+        lambda probes: _stacked_residuals(
+            model, probes, kp[given], given, rest, prior_sigma_deg, pull
+        ),
+    )
     cov = float(sigma_px) ** 2 * np.linalg.inv(jac.T @ jac)
     return 0.5 * (cov + cov.T)
 

@@ -196,8 +196,8 @@ class KeypointImportance:
         self._to_state = np.zeros((p + model.n_joints, state_space.dim))
         self._to_state[:p, :p] = np.eye(p)
         self._to_state[p:, p:] = art(np.eye(model.n_joints)) - zero
-        # (observation, (state, kernel) or None)
-        self._memo: tuple[Any, tuple[np.ndarray, GaussianKernel] | None] | None = None
+        # (observation, (state, kernel: None for the fixed diagonal) or None)
+        self._memo: tuple[Any, tuple[np.ndarray, GaussianKernel | None] | None] | None = None
 
     def recenter(self, particles: Any) -> None:
         """Take the filter's weighted set before the frame (:class:`smc.Recentred`; only an
@@ -214,7 +214,7 @@ class KeypointImportance:
         # joint space: the fit vector is the state, column for column
         self._anchor = (vector, spread)
 
-    def _fit(self, observation: Any) -> tuple[np.ndarray, GaussianKernel] | None:
+    def _fit(self, observation: Any) -> tuple[np.ndarray, GaussianKernel | None] | None:
         # memoised per frame, so that sample and log_density see the same fit (a fit moves
         # the next frame's start)
         if self._memo is not None and self._memo[0] is observation:
@@ -232,13 +232,15 @@ class KeypointImportance:
                 p = self._n_pose
                 pose = np.concatenate([x[:3], [np.exp(x[3])], x[4:p]])[None]
                 state = self.state_space.from_render(x[None, p:], pose)[0]
-                cov = np.diag(self.sd**2)
+                kernel = None
                 if self.laplace_sigma_px is not None:
                     fit_cov = fit_covariance(self.model, kp, x, self.laplace_sigma_px,
                                              anchor=anchor)  # fmt: skip
-                    fit_cov = self._to_state.T @ fit_cov @ self._to_state
-                    cov = fit_cov if anchor is not None else cov + fit_cov
-                found = (state, GaussianKernel(cov, "keypoint importance covariance"))
+                    cov = self._to_state.T @ fit_cov @ self._to_state
+                    if anchor is None:  # the sigmas are a floor
+                        cov = cov + np.diag(self.sd**2)
+                    kernel = GaussianKernel(cov, "keypoint importance covariance")
+                found = (state, kernel)
         self._memo = (observation, found)
         return found
 
@@ -253,7 +255,7 @@ class KeypointImportance:
         if found is None:
             return None
         mean, kernel = found
-        if self.laplace_sigma_px is None:  # the diagonal, drawn as it always was
+        if kernel is None:  # the diagonal, drawn as it always was
             return mean + rng.standard_normal((int(n), mean.shape[0])) * self.sd
         return mean + kernel.noise(int(n), rng)
 
@@ -264,7 +266,7 @@ class KeypointImportance:
             return None
         mean, kernel = found
         x = np.asarray(states, dtype=float)
-        if self.laplace_sigma_px is None:  # the diagonal, evaluated as it always was
+        if kernel is None:  # the diagonal, evaluated as it always was
             z = (x - mean) / self.sd
             norm = np.log(self.sd).sum() + 0.5 * len(mean) * np.log(2 * np.pi)
             return -0.5 * (z**2).sum(axis=1) - norm

@@ -245,16 +245,20 @@ def _marginal_start(
     prev = ctx.previous
     assert prev is not None
     old = prev.states
+
+    def transition(b: np.ndarray) -> np.ndarray:
+        return ctx.prior.log_density(b, old)
+
+    # one pass over the pairwise prior densities: the parents and the mixture f
+    ancestors, log_f = redraw_ancestors(x, prev.log_weights, transition, ctx.rng, ctx.block_size)
     log_w = marginal_log_weights(
         x,
         np.zeros(x.shape[0]),
         prev.log_weights,
         ctx.resampled,
-        lambda b: ctx.prior.log_density(b, old),
+        transition,
         lambda b: ctx.proposal.log_density(b, old, ctx.observation, ctx.prior),
         ctx.block_size,
-    )
-    ancestors = redraw_ancestors(
-        x, prev.log_weights, lambda b: ctx.prior.log_density(b, old), ctx.rng, ctx.block_size
+        log_f=log_f,
     )
     return log_w, old[ancestors], ancestors

@@ -65,13 +65,14 @@ def test_redrawn_ancestors_follow_their_conditional():
     old = np.array([[-3.0], [0.0], [3.0]])
     log_prev = np.log([0.2, 0.3, 0.5])
     new = np.full((20000, 1), 0.5)
-    a = redraw_ancestors(new, log_prev, lambda b: prior.log_density(b, old),
-                         np.random.default_rng(0), block_size=700)  # fmt: skip
+    a, log_f = redraw_ancestors(new, log_prev, lambda b: prior.log_density(b, old),
+                                np.random.default_rng(0), block_size=700)  # fmt: skip
     p = np.exp(log_prev - 0.5 * (0.5 - old[:, 0]) ** 2)
+    np.testing.assert_allclose(log_f, np.log(p.sum()) - 0.5 * np.log(2 * np.pi), rtol=1e-12)
     p /= p.sum()
     np.testing.assert_allclose(np.bincount(a, minlength=3) / len(a), p, atol=0.01)
-    far = redraw_ancestors(np.array([[6.0], [-6.0]]), log_prev,
-                           lambda b: prior.log_density(b, old), np.random.default_rng(1))
+    far, _ = redraw_ancestors(np.array([[6.0], [-6.0]]), log_prev,
+                              lambda b: prior.log_density(b, old), np.random.default_rng(1))
     np.testing.assert_array_equal(far, [2, 0])
 
 
