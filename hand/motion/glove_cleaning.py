@@ -15,7 +15,7 @@ Three steps, each counted in a :class:`CleaningReport`:
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
@@ -288,27 +288,22 @@ def clean_trajectory(
     n_out_rows = int(np.any((a < lo) | (a > hi), axis=1).sum())
     a, kept, below, above = apply_limits(a, limits)
     t = t[kept]
+    timing: dict[str, Any]
     if rate_hz is not None and t.shape[0] >= 1:
         a = resample(t, a, rate_hz)
-        out = JointTrajectory(
-            angles=a,
-            rate_hz=rate_hz,
-            subject=trajectory.subject,
-            obj=trajectory.obj,
-            trial=trajectory.trial,
-            source=trajectory.source,
-        )
+        timing = {"rate_hz": rate_hz}
         duration = (a.shape[0] - 1) / rate_hz if a.shape[0] else 0.0
     else:
-        out = JointTrajectory(
-            angles=a,
-            times=t,
-            subject=trajectory.subject,
-            obj=trajectory.obj,
-            trial=trajectory.trial,
-            source=trajectory.source,
-        )
+        timing = {"times": t}
         duration = float(t[-1] - t[0]) if t.shape[0] else 0.0
+    out = JointTrajectory(
+        angles=a,
+        subject=trajectory.subject,
+        obj=trajectory.obj,
+        trial=trajectory.trial,
+        source=trajectory.source,
+        **timing,
+    )
     report = CleaningReport(
         n_trajectories=1,
         n_rows_in=trajectory.n_frames,
