@@ -340,14 +340,15 @@ def test_skip_markers_are_rare():
 
 # ---------------------------------------------------------------------------- doctests
 def _public_module_names() -> list[str]:
+    """Every public module of the packages, sub-packages' modules included."""
     names = []
     for pkg in PACKAGES:
         names.append(pkg)
         mod = importlib.import_module(pkg)
         names += [
-            f"{pkg}.{m.name}"
-            for m in pkgutil.iter_modules(mod.__path__)
-            if not m.name.startswith("_")
+            m.name
+            for m in pkgutil.walk_packages(mod.__path__, prefix=f"{pkg}.")
+            if not any(part.startswith("_") for part in m.name.split("."))
         ]
     return names
 

@@ -15,7 +15,6 @@ Examples
 --------
 >>> from hand.model.cardboard import cardboard_hand, named_pose
 >>> from hand.model.kinematics import ArticulatedModel
-from hand.model.spec import ArticulatedSpec
 >>> from hand.model.keypoints import model_keypoints
 >>> truth = ArticulatedModel(cardboard_hand(hand_length=180, handedness="left"))
 >>> kp = model_keypoints(truth.project(named_pose("open"), [128, 130, 0.2, 1.0]))[0]
