@@ -373,7 +373,8 @@ def rank_key(summary: Mapping[str, Any] | None) -> tuple[float, float]:
     )
 
 
-def _nanmean(a: np.ndarray) -> float | None:
+def nanmean_or_none(a: np.ndarray) -> float | None:
+    """The mean over the entries that are not NaN, ``None`` when none is finite."""
     a = np.asarray(a, dtype=float)
     if a.size == 0 or not np.isfinite(a).any():
         return None
@@ -425,8 +426,8 @@ def summarise_run(
     out = {
         "tracked_fraction": tracked_fraction(lost, n) if measured else None,
         "lost_at_frame": lost,
-        "mean_joint_error_deg": _nanmean(joint_error),
-        "mean_tip_error_px": _nanmean(tip),
+        "mean_joint_error_deg": nanmean_or_none(joint_error),
+        "mean_tip_error_px": nanmean_or_none(tip),
         "fps": float(n / seconds) if seconds > 0 else None,
         "n_particles": int(n_particles),
         "on_track_fraction": on_track_fraction(tip, threshold),

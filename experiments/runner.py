@@ -33,6 +33,7 @@ from experiments.metrics import (
     jitter_px,
     joint_angle_error_deg,
     keypoint_errors_px,
+    nanmean_or_none,
     summarise_run,
 )
 from experiments.objects import load_motion_model
@@ -245,7 +246,7 @@ def run_single(
         if sequence.truth_keypoints is not None:
             kp_err, tip_err = keypoint_errors_px(est_kp, sequence.truth_keypoints, TIP_KEYPOINTS)
             extra = {
-                "mean_keypoint_error_px": _nanmean_or_none(kp_err),
+                "mean_keypoint_error_px": nanmean_or_none(kp_err),
                 "keypoint_jitter_px": jitter_px(est_kp, sequence.truth_keypoints),
             }
     seq_info = scene.sequence_info(config)
@@ -294,12 +295,6 @@ def run_single(
         log_evidence=frames.log_evidence,
         timing=timing,
     )
-
-
-def _nanmean_or_none(values: np.ndarray) -> float | None:
-    finite = np.asarray(values, dtype=float)
-    finite = finite[np.isfinite(finite)]
-    return float(finite.mean()) if finite.size else None
 
 
 def _joint_spread(space: Any, particles: Any, n_joints: int) -> np.ndarray:

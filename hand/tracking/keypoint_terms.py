@@ -25,7 +25,7 @@ import numpy as np
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.tracking.keypoint_fit import fit_covariance, fit_state_to_keypoints
 from hand.tracking.state_space import SCALED_POSES, StateSpace
-from smc.gaussian import GaussianKernel
+from smc.gaussian import LOG_2PI, GaussianKernel
 
 __all__ = ["KeypointLikelihood", "KeypointImportance"]
 
@@ -176,10 +176,8 @@ class KeypointImportance:
             raise ValueError(f"start must have shape ({state_space.dim},), got {start.shape}")
         self.model = model
         self.state_space = state_space
-        angles, pose = state_space.to_render(start[None])
-        # the fit vector: [tx, ty, rotation, log_scale, (roll, pitch), angles]
-        self._last = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
         self._n_pose = state_space.pose_dim
+        self._last = self._vector(start)
         self.max_rms_px = float(max_rms_px)
         self.laplace_sigma_px = None if laplace_sigma_px is None else float(laplace_sigma_px)
         self.anchored = bool(anchored)
@@ -209,10 +207,19 @@ class KeypointImportance:
         w /= w.sum()
         mean = w @ states
         spread = np.sqrt(w @ (states - mean) ** 2 + self.sd**2)
-        angles, pose = self.state_space.to_render(mean[None])
-        vector = np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
-        # joint space: the fit vector is the state, column for column
-        self._anchor = (vector, spread)
+        # joint space: the fit vector is the state, column for column (spreads included)
+        self._anchor = (self._vector(mean), spread)
+
+    def _vector(self, state: np.ndarray) -> np.ndarray:
+        """State -> fit vector ``[tx, ty, rotation, log_scale, (roll, pitch), angles]``."""
+        angles, pose = self.state_space.to_render(np.asarray(state, dtype=float)[None])
+        return np.concatenate([pose[0, :3], [np.log(pose[0, 3])], pose[0, 4:], angles[0]])
+
+    def _state(self, x: np.ndarray) -> np.ndarray:
+        """Fit vector -> state (the inverse of :meth:`_vector`)."""
+        p = self._n_pose
+        pose = np.concatenate([x[:3], [np.exp(x[3])], x[4:p]])[None]
+        return self.state_space.from_render(x[None, p:], pose)[0]
 
     def _fit(self, observation: Any) -> tuple[np.ndarray, GaussianKernel | None] | None:
         # memoised per frame, so that sample and log_density see the same fit (a fit moves
@@ -229,9 +236,7 @@ class KeypointImportance:
             )
             if rms <= self.max_rms_px:
                 self._last = x
-                p = self._n_pose
-                pose = np.concatenate([x[:3], [np.exp(x[3])], x[4:p]])[None]
-                state = self.state_space.from_render(x[None, p:], pose)[0]
+                state = self._state(x)
                 kernel = None
                 if self.laplace_sigma_px is not None:
                     fit_cov = fit_covariance(self.model, kp, x, self.laplace_sigma_px,
@@ -268,6 +273,6 @@ class KeypointImportance:
         x = np.asarray(states, dtype=float)
         if kernel is None:  # the diagonal, evaluated as it always was
             z = (x - mean) / self.sd
-            norm = np.log(self.sd).sum() + 0.5 * len(mean) * np.log(2 * np.pi)
+            norm = np.log(self.sd).sum() + 0.5 * len(mean) * LOG_2PI
             return -0.5 * (z**2).sum(axis=1) - norm
         return kernel.log_density_paired(x, mean)

@@ -6,7 +6,7 @@ import numpy as np
 
 from hand.tracking.state_space import StateSpace
 from smc.dynamics import is_block_diagonal
-from smc.gaussian import GaussianKernel, check_covariance, covariance_from_sigmas
+from smc.gaussian import LOG_2PI, GaussianKernel, check_covariance, covariance_from_sigmas
 from smc.logmath import log_sum_exp
 from smc.updates.base import check_partitions_in_range, validate_partitions
 from smc.weighting import default_block_size, in_row_blocks
@@ -265,7 +265,7 @@ class ScaleMixturePrior(_StatePrior):
         for group in self._groups:
             grouped[group] = True
         self._ungrouped = np.flatnonzero(~grouped)
-        half_log_2pi = 0.5 * np.log(2.0 * np.pi)
+        half_log_2pi = 0.5 * LOG_2PI
         self._log_core = np.log1p(-self.tail_prob) - half_log_2pi
         log_tail_prob = np.log(self.tail_prob) if self.tail_prob > 0 else -np.inf
         self._log_tail = log_tail_prob - half_log_2pi - np.log(self.tail_scale)

@@ -32,10 +32,10 @@ from scipy.special import logsumexp
 from hand.model.joints import JOINT_NAMES
 from hand.model.render import silhouette_area
 from hand.tracking.state_space import SCALED_POSES, StateSpace
+from smc.gaussian import LOG_2PI
 
 __all__ = ["SilhouetteImportance", "silhouette_moments"]
 
-_LOG_2PI = float(np.log(2.0 * np.pi))
 
 
 def silhouette_moments(mask: np.ndarray) -> tuple[float, float, float, float] | None:
@@ -162,7 +162,7 @@ class SilhouetteImportance:
 
         def log_normal(d: np.ndarray, sd: np.ndarray) -> np.ndarray:
             z = d / sd
-            return -0.5 * (z**2).sum(axis=-1) - np.log(sd).sum() - 0.5 * sd.size * _LOG_2PI
+            return -0.5 * (z**2).sum(axis=-1) - np.log(sd).sum() - 0.5 * sd.size * LOG_2PI
 
         lp = log_normal(pose[:, None, :] - means[None], self.pose_sd)  # (N, 3)
         la = log_normal(art[:, None, :] - self.articulations[None], self.art_sd)  # (N, K)
