@@ -58,8 +58,10 @@ def test_display_path_has_no_machine_part(monkeypatch, tmp_path):
         "../shared/data/real_glove"
     )
     assert display_path(ROOT / "benchmarks" / "out") == "benchmarks/out"
-    # folders outside the clone (the test's own temporary folder, wherever it lies)
+    # the folder the variable names (the test's own temporary folder, wherever it lies)
     somewhere = tmp_path / "somewhere" / "real_glove"
     monkeypatch.setenv("HANDSMC_SHARED_DATA", str(somewhere))
     assert display_path(somewhere) == "$HANDSMC_SHARED_DATA"
-    assert display_path(tmp_path / "other" / "x" / "y") == ".../x/y"
+    # a folder away from the clone and its parent: beside the clone's top-level folder
+    away = Path(ROOT.anchor) / f"not-{ROOT.parts[1]}" / "x" / "y"
+    assert display_path(away) == ".../x/y"
