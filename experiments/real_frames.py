@@ -296,7 +296,8 @@ def search_start(
     best: SearchStart | None = None
     for side in sides:
         spec = cardboard_hand(object_config.hand_length, object_config.hand_breadth,
-                              handedness=side)  # fmt: skip
+                              handedness=side,
+                              distal_ratio=object_config.distal_ratio)  # fmt: skip
         model = ArticulatedModel(spec)
         space = StateSpace.joint_space(model.joint_names, pose="similarity")
         # the size from object.hand_length, not the blob's area (a skin-coloured background

@@ -624,7 +624,8 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         init_angles, init_pose = fit.joint_angles.copy(), fit.pose.copy()
         notes.append(
             f"start fitted to the first frame's keypoints: {fit.handedness} hand, HL "
-            f"{fit.hand_length:.0f} px, HB {fit.hand_breadth:.0f} px, RMS {fit.rms_px:.1f} px"
+            f"{fit.hand_length:.0f} px, HB {fit.hand_breadth:.0f} px, finger distal segments "
+            f"x {fit.distal_ratio:g}, RMS {fit.rms_px:.1f} px"
         )
     elif seq.init == "search":
         if config.object.kind != "hand":
@@ -645,7 +646,8 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         found = search_start(first_obs, config.object, bases, rng)
         model = ArticulatedModel(
             cardboard_hand(config.object.hand_length, config.object.hand_breadth,
-                           handedness=found.handedness)  # fmt: skip
+                           handedness=found.handedness,
+                           distal_ratio=config.object.distal_ratio)  # fmt: skip
         )
         init_angles, init_pose = found.angles, found.pose
         notes.append(

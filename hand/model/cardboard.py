@@ -69,6 +69,7 @@ def cardboard_hand(
     *,
     handedness: str = "right",
     thumb_inclination: float = 50.0,
+    distal_ratio: float = 1.0,
 ) -> ArticulatedSpec:
     """The 16-link, 20-joint cardboard hand as an :class:`~hand.model.spec.ArticulatedSpec`.
 
@@ -84,6 +85,15 @@ def cardboard_hand(
         Angle (degrees) between the thumb's flexion axes and the palm's lateral direction.
         0 would flex the thumb straight towards the camera; with the default the thumb's CMC
         rotation, MCP and IP flexion sweep it across the palm in the image.
+    distal_ratio : float
+        Length of the four fingers' distal segments relative to :data:`PHALANX_LENGTHS`.
+        The table's segments run between joint centres (Buchholz et al. 1992); keypoint
+        datasets and detectors mark the fingertip at the end of the skin, further out (on the
+        real frames of Ge et al. 2019 the index tip lies 1.37 and the middle tip 1.21 table
+        lengths from the DIP). :func:`hand.tracking.keypoint_fit.fit_to_keypoints` fits it.
+        ``hand_length`` stays the nominal HL: with a ratio ``r`` the middle finger reaches
+        ``(1 + 0.108 (r - 1)) HL``. The thumb's distal segment is not scaled (its table
+        length matches the tip).
 
     Returns
     -------
@@ -100,6 +110,9 @@ def cardboard_hand(
         raise ValueError(f"hand_breadth must be a positive number of pixels, got {hand_breadth}")
     if handedness not in ("right", "left"):
         raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
+    if not (isinstance(distal_ratio, int | float) and np.isfinite(distal_ratio)
+            and distal_ratio > 0):  # fmt: skip
+        raise ValueError(f"distal_ratio must be a positive number, got {distal_ratio!r}")
     # The model's lateral axis v points to the image left; the radial (thumb) side of a right
     # hand seen palm-on is the image right, i.e. -v.
     r = -1.0 if handedness == "right" else 1.0
@@ -144,6 +157,8 @@ def cardboard_hand(
                     [JointSpec(name=f"{f}_dip", axis=flex, limits=lim(f"{f}_dip"))],
                 ][k]  # fmt: skip
                 rest = _SPLAY[f] if k == 0 else 0.0
+            if seg == "distal" and f != "thumb":
+                frac *= distal_ratio
             links.append(
                 LinkSpec(
                     name=f"{f}_{seg}",
@@ -164,7 +179,9 @@ def cardboard_hand(
         end_effectors=tuple(f"{f}_distal" for f in FINGERS),
         description=(
             f"20-DOF cardboard {handedness} hand, HL = {HL:g} px, HB = {HB:g} px, proportions "
-            "after Buchholz et al. (1992); palm towards the camera, fingers up."
+            "after Buchholz et al. (1992)"
+            + (f", finger distal segments x {distal_ratio:g}" if distal_ratio != 1.0 else "")
+            + "; palm towards the camera, fingers up."
         ),
     )
 

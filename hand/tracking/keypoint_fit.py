@@ -39,11 +39,15 @@ from hand.model.spec import ArticulatedSpec
 
 __all__ = [
     "KeypointFit", "fit_to_keypoints", "fit_state_to_keypoints", "BREADTH_RATIOS",
-    "TILT_SIGMA_RAD", "MAX_TILT_RAD", "fit_covariance",
+    "DISTAL_RATIOS", "TILT_SIGMA_RAD", "MAX_TILT_RAD", "fit_covariance",
 ]  # fmt: skip
 
 #: Breadth ratios HB/HL tried by :func:`fit_to_keypoints` (adult hands span about 0.40-0.55).
 BREADTH_RATIOS: tuple[float, ...] = (0.40, 0.43, BREADTH_RATIO, 0.48, 0.51, 0.54)
+#: Finger distal-segment ratios tried by :func:`fit_to_keypoints` (``distal_ratio`` of
+#: :func:`hand.model.cardboard.cardboard_hand`; 1 is the joint-centre table, datasets' skin
+#: tips lie up to about 1.4 times as far out).
+DISTAL_RATIOS: tuple[float, ...] = (0.85, 1.0, 1.15, 1.3, 1.45)
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,8 @@ class KeypointFit:
     residuals_px : ndarray (21,)
         Distance of each fitted model keypoint to its target (NaN where the target was
         missing).
+    distal_ratio : float
+        The fingers' distal-segment ratio (``cardboard_hand``'s ``distal_ratio``).
     """
 
     hand_length: float
@@ -70,6 +76,7 @@ class KeypointFit:
     pose: np.ndarray
     joint_angles: np.ndarray
     residuals_px: np.ndarray
+    distal_ratio: float = 1.0
 
     @property
     def rms_px(self) -> float:
@@ -79,7 +86,10 @@ class KeypointFit:
 
     def spec(self) -> ArticulatedSpec:
         """The fitted hand's :class:`~hand.model.spec.ArticulatedSpec`."""
-        return cardboard_hand(self.hand_length, self.hand_breadth, handedness=self.handedness)
+        return cardboard_hand(
+            self.hand_length, self.hand_breadth, handedness=self.handedness,
+            distal_ratio=self.distal_ratio,
+        )  # fmt: skip
 
 
 def _check_keypoints(keypoints: np.ndarray) -> np.ndarray:
@@ -118,6 +128,7 @@ def fit_to_keypoints(
     breadth_ratios: tuple[float, ...] = BREADTH_RATIOS,
     rest_angles: np.ndarray | None = None,
     prior_sigma_deg: float = 40.0,
+    distal_ratios: tuple[float, ...] = DISTAL_RATIOS,
 ) -> KeypointFit:
     """Fit hand proportions, similarity pose and joint angles to 21 2-D keypoints.
 
@@ -136,6 +147,10 @@ def fit_to_keypoints(
     prior_sigma_deg : float
         Strength of that pull: one ``prior_sigma_deg`` off costs as much as one pixel of
         keypoint error per keypoint (weak: it only settles what the points leave open).
+    distal_ratios : tuple of float
+        Lengths of the fingers' distal segments, relative to the anthropometric table, tried
+        after the breadth (``cardboard_hand``'s ``distal_ratio``): the one with the smallest
+        residual is kept. ``(1.0,)`` keeps the table.
 
     Returns
     -------
@@ -146,6 +161,7 @@ def fit_to_keypoints(
             fit_to_keypoints(
                 keypoints, handedness=side, breadth_ratios=breadth_ratios,
                 rest_angles=rest_angles, prior_sigma_deg=prior_sigma_deg,
+                distal_ratios=distal_ratios,
             )  # fmt: skip
             for side in ("right", "left")
         ]
@@ -156,6 +172,13 @@ def fit_to_keypoints(
     given = np.isfinite(kp).all(axis=1)
     if not breadth_ratios:
         raise ValueError("breadth_ratios must name at least one HB/HL ratio")
+    distal_ratios = tuple(distal_ratios)
+    if not distal_ratios or not all(
+        isinstance(r, int | float) and np.isfinite(r) and r > 0 for r in distal_ratios
+    ):
+        raise ValueError(
+            f"distal_ratios must name at least one positive ratio, got {distal_ratios!r}"
+        )
     if prior_sigma_deg <= 0:
         raise ValueError(f"prior_sigma_deg must be positive, got {prior_sigma_deg}")
     rest = np.zeros(len(JOINT_NAMES)) if rest_angles is None else np.asarray(rest_angles, float)
@@ -164,29 +187,36 @@ def fit_to_keypoints(
     tx, ty, rot, length = _initial_similarity(kp, given)
     target = kp[given]
 
-    def solve(ratio: float, x0: np.ndarray) -> tuple[float, np.ndarray]:
+    def solve(ratio: float, distal: float, x0: np.ndarray) -> tuple[float, np.ndarray]:
         model = ArticulatedModel(
-            cardboard_hand(DEFAULT_HAND_LENGTH, ratio * DEFAULT_HAND_LENGTH, handedness=handedness)
+            cardboard_hand(DEFAULT_HAND_LENGTH, ratio * DEFAULT_HAND_LENGTH,
+                           handedness=handedness, distal_ratio=distal)  # fmt: skip
         )
         return _solve(model, target, given, x0, rest, prior_sigma_deg)
 
     # Several starting postures (the named poses span open to fist), the best one then
-    # refined at every breadth ratio: from the open hand alone a fist falls into a local
-    # minimum with the fingers folded back.
+    # refined at every breadth ratio, then at every distal ratio: from the open hand alone a
+    # fist falls into a local minimum with the fingers folded back.
     similarity = [tx, ty, rot, np.log(length / DEFAULT_HAND_LENGTH)]
     starts = [np.concatenate([similarity, angles]) for angles in start_poses(rest)]
-    cost, x = min((solve(BREADTH_RATIO, x0) for x0 in starts), key=lambda cx: cx[0])
+    best_distal = 1.0 if 1.0 in distal_ratios else distal_ratios[0]
+    cost, x = min((solve(BREADTH_RATIO, best_distal, x0) for x0 in starts), key=lambda cx: cx[0])
     best_ratio = BREADTH_RATIO
     for ratio in breadth_ratios:
         if ratio != BREADTH_RATIO:
-            c, xr = solve(ratio, x)
+            c, xr = solve(ratio, best_distal, x)
             if c < cost:
                 cost, x, best_ratio = c, xr, ratio
+    for distal in distal_ratios:
+        if distal != best_distal:
+            c, xr = solve(best_ratio, distal, x)
+            if c < cost:
+                cost, x, best_distal = c, xr, distal
     scale = float(np.exp(x[3]))
     fit_model = ArticulatedModel(
         cardboard_hand(
             DEFAULT_HAND_LENGTH * scale, best_ratio * DEFAULT_HAND_LENGTH * scale,
-            handedness=handedness,
+            handedness=handedness, distal_ratio=best_distal,
         )
     )
     pose = np.array([x[0], x[1], x[2], 1.0])
@@ -200,6 +230,7 @@ def fit_to_keypoints(
         pose=pose,
         joint_angles=np.asarray(x[4:], float),
         residuals_px=res,
+        distal_ratio=best_distal,
     )
 
 

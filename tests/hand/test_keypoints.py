@@ -26,8 +26,11 @@ from hand.model.observation import Observation
 from hand.model.skin import SkinColourModel
 
 
-def _truth(handedness="left", hl=190.0, ratio=0.48, pose_name="pinch", pose=(130, 128, 0.3, 1.0)):
-    model = ArticulatedModel(cardboard_hand(hl, ratio * hl, handedness=handedness))
+def _truth(handedness="left", hl=190.0, ratio=0.48, pose_name="pinch", pose=(130, 128, 0.3, 1.0),
+           distal=1.0):  # fmt: skip
+    model = ArticulatedModel(
+        cardboard_hand(hl, ratio * hl, handedness=handedness, distal_ratio=distal)
+    )
     angles = named_pose(pose_name)
     return model, angles, np.asarray(pose, float), model_keypoints(model.project(angles, pose))[0]
 
@@ -55,6 +58,21 @@ def test_fit_recovers_proportions_pose_and_points():
     assert abs(fit.hand_length - 190.0) < 4.0
     assert abs(fit.pose[2] - pose[2]) < 0.05
     np.testing.assert_allclose(fit.pose[:2], pose[:2], atol=3.0)
+
+
+def test_fit_recovers_the_fingers_distal_ratio():
+    """Fingertips further out than the table's (datasets mark the skin's end): the fit
+    picks the ratio from its grid, and the fitted spec carries it."""
+    _, _, _, kp = _truth(distal=1.3, pose_name="open")
+    fit = fit_to_keypoints(kp, handedness="left")
+    assert fit.distal_ratio == 1.3 and fit.rms_px < 1.0
+    assert "distal segments x 1.3" in fit.spec().description
+    table = fit_to_keypoints(kp, handedness="left", distal_ratios=(1.0,))
+    assert table.distal_ratio == 1.0 and table.rms_px > fit.rms_px + 1.0
+    with pytest.raises(ValueError, match="distal_ratios"):
+        fit_to_keypoints(kp, distal_ratios=())
+    with pytest.raises(ValueError, match="distal_ratios"):
+        fit_to_keypoints(kp, distal_ratios=(1.0, -2.0))
 
 
 def test_wrong_handedness_fits_worse_and_missing_points_are_allowed():
