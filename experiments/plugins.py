@@ -440,10 +440,20 @@ def _tempered_update(
     n_moves: int = 2,
     max_stages: int = 100,
     scale: float | None = None,
+    independent_fraction: float = 0.0,
+    independent_inflation: float = 1.5,
 ) -> Any:
-    """Adaptive likelihood tempering with random-walk Metropolis moves inside a frame."""
+    """Adaptive likelihood tempering with random-walk Metropolis moves inside a frame.
 
-    return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale)
+    ``independent_fraction > 0`` mixes in independent proposals from a Gaussian fitted to
+    the cloud (``smc.IndependentMetropolis``, Chopin 2002): that share of the particles
+    proposes from it at each move, spread ``independent_inflation`` times the cloud's.
+    """
+
+    move = None
+    if independent_fraction:
+        move = smc.IndependentMetropolis(independent_fraction, independent_inflation)
+    return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale, move)
 
 
 def _bootstrap() -> Any:

@@ -12,7 +12,12 @@ An update is any object with ``update(ctx: FrameContext) -> UpdateResult`` (and,
 from smc.updates.annealed import AnnealedUpdate
 from smc.updates.base import FrameContext, Update, UpdateResult
 from smc.updates.importance import ImportanceUpdate
-from smc.updates.moves import MoveKernel, MoveTarget, random_walk_metropolis
+from smc.updates.moves import (
+    IndependentMetropolis,
+    MoveKernel,
+    MoveTarget,
+    random_walk_metropolis,
+)
 from smc.updates.partitioned import PartitionedUpdate
 from smc.updates.tempered import TemperedUpdate
 
@@ -22,6 +27,7 @@ __all__ = [
     "ImportanceUpdate",
     "MoveKernel",
     "MoveTarget",
+    "IndependentMetropolis",
     "PartitionedUpdate",
     "TemperedUpdate",
     "Update",

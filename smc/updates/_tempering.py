@@ -211,6 +211,8 @@ def temper(
         if beta >= 1.0:
             return increment, betas
         cov = weighted_covariance(cloud.x[:, dims], cloud.log_w)
+        w = np.exp(cloud.log_w - log_sum_exp(cloud.log_w))
+        mean = (w / w.sum()) @ cloud.x[:, dims]
         cloud.take(ctx.resample(cloud.log_w))
         cloud.log_w = np.full(n, -math.log(n))
         total = 0.0
@@ -222,6 +224,8 @@ def temper(
                 parents=cloud.parents,
                 evaluate=evaluate,
                 transition=transition,
+                cloud_mean=mean,
+                cloud_cov=cov,
             )
             rate = _move(ctx, cloud, target, evaluate, settings)
             if adaptive:

@@ -3,7 +3,9 @@
 A move kernel is any callable ``move(states, log_target, target, rng) -> states`` that leaves
 ``target`` invariant, vectorised over particles: ``states (N, D)`` are the current particles,
 ``log_target (N,)`` their current log target densities, ``target`` a :class:`MoveTarget` and
-``rng`` the filter's generator. :func:`random_walk_metropolis` is the default.
+``rng`` the filter's generator. :func:`random_walk_metropolis` is the default;
+:class:`IndependentMetropolis` mixes it with independent proposals from a Gaussian fitted to
+the cloud (Chopin 2002).
 """
 
 from __future__ import annotations
@@ -12,8 +14,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
-__all__ = ["MoveTarget", "MoveKernel", "random_walk_metropolis", "safe_cholesky"]
+__all__ = [
+    "MoveTarget", "MoveKernel", "random_walk_metropolis", "IndependentMetropolis",
+    "safe_cholesky",
+]  # fmt: skip
 
 #: ``move(states (N, D), log_target (N,), target, rng) -> new states (N, D)``.
 MoveKernel = Callable[[np.ndarray, np.ndarray, "MoveTarget", np.random.Generator], np.ndarray]
@@ -69,6 +75,10 @@ class MoveTarget:
     cov : numpy.ndarray
         ``(len(dims), len(dims))`` proposal covariance: the scaled covariance of the
         weighted particle cloud on ``dims``.
+    cloud_mean, cloud_cov : numpy.ndarray or None
+        The weighted cloud's mean ``(len(dims),)`` and unscaled covariance on ``dims``
+        before the stage's resampling (fixed for the stage's moves; ``None`` where the
+        caller has none). Kernels that propose independently of the current state use them.
     parents : numpy.ndarray or None
         ``(N, D)`` parent of each particle (``None`` at frame 0).
     evaluate : callable
@@ -87,10 +97,14 @@ class MoveTarget:
         parents: np.ndarray | None,
         evaluate: Callable[[np.ndarray, np.ndarray | None], tuple[Any, Any, Any]],
         transition: Callable[[np.ndarray, np.ndarray | None], np.ndarray],
+        cloud_mean: np.ndarray | None = None,
+        cloud_cov: np.ndarray | None = None,
     ) -> None:
         self.beta = float(beta)
         self.dims = np.asarray(dims, dtype=np.int64)
         self.cov = np.asarray(cov, dtype=np.float64)
+        self.cloud_mean = None if cloud_mean is None else np.asarray(cloud_mean, np.float64)
+        self.cloud_cov = None if cloud_cov is None else np.asarray(cloud_cov, np.float64)
         self.parents = parents
         self._evaluate = evaluate
         self._transition = transition
@@ -190,3 +204,92 @@ def random_walk_metropolis(
     with np.errstate(invalid="ignore"):
         accept = log_u < log_proposed - log_target
     return np.where(accept[:, None], proposed, states)
+
+
+class IndependentMetropolis:
+    """Independent Metropolis-Hastings proposals from the cloud's Gaussian, mixed with the walk.
+
+    Each particle, independently, with probability ``fraction`` proposes
+    ``x* ~ N(m, inflation^2 C)`` on the target's columns, ``m`` and ``C`` the weighted mean
+    and covariance of the cloud before the stage's resampling (:attr:`MoveTarget.cloud_mean`,
+    :attr:`MoveTarget.cloud_cov`), and accepts with probability
+    ``min(1, pi(x*) g(x) / (pi(x) g(x*)))``, ``g`` that Gaussian's density; the other
+    particles take a :func:`random_walk_metropolis` step. Both kernels leave each particle's
+    target invariant and the choice does not depend on the state, so the mixture does too.
+    Where the tempered target is close to Gaussian, the independent proposals are accepted
+    often and land anywhere in it, while the walk's steps are short: the particles
+    decorrelate in fewer moves. This is the move of Chopin (2002), "A sequential particle
+    filter method for static models" (Biometrika 89), for the tempered targets of a frame.
+
+    Parameters
+    ----------
+    fraction : float
+        Probability in ``(0, 1]`` that a particle proposes independently.
+    inflation : float
+        Spread of the proposal relative to the cloud (``>= 1`` keeps its tails at least as
+        wide as the target's, which the acceptance ratio needs to mix well).
+
+    Examples
+    --------
+    >>> import numpy as np, smc
+    >>> from smc.updates.moves import IndependentMetropolis
+    >>> pf = smc.ParticleFilter(
+    ...     initial=smc.GaussianInitial(np.zeros(2), np.eye(2)),
+    ...     prior=smc.LinearGaussianPrior(np.eye(2), 0.1 * np.eye(2)),
+    ...     likelihood=smc.LinearGaussianLikelihood(np.eye(2), 0.01 * np.eye(2)),
+    ...     update=smc.TemperedUpdate(move=IndependentMetropolis()), n_particles=200, seed=0)
+    >>> diag = pf.step(np.ones(2))
+    >>> diag.betas[-1]
+    1.0
+    """
+
+    def __init__(self, fraction: float = 0.5, inflation: float = 1.5) -> None:
+        for name, value, low in (("fraction", fraction, 0.0), ("inflation", inflation, 0.0)):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise TypeError(f"{name} must be a number, got {value!r}")
+            if not (np.isfinite(value) and value > low):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if fraction > 1.0:
+            raise ValueError(f"fraction must be in (0, 1], got {fraction!r}")
+        self.fraction = float(fraction)
+        self.inflation = float(inflation)
+
+    def __call__(
+        self,
+        states: np.ndarray,
+        log_target: np.ndarray,
+        target: MoveTarget,
+        rng: np.random.Generator,
+    ) -> np.ndarray:
+        if target.cloud_mean is None or target.cloud_cov is None:
+            raise ValueError(
+                "IndependentMetropolis needs the cloud's mean and covariance "
+                "(MoveTarget.cloud_mean, cloud_cov); this update does not provide them"
+            )
+        n = states.shape[0]
+        dims = target.dims
+        d = dims.shape[0]
+        chol = self.inflation * safe_cholesky(target.cloud_cov)
+        independent = rng.random(n) < self.fraction
+        noise = rng.standard_normal((n, d))
+        proposed = states.copy()
+        walk = states[:, dims] + noise @ target.chol.T
+        fresh = target.cloud_mean + noise @ chol.T
+        proposed[:, dims] = np.where(independent[:, None], fresh, walk)
+        log_proposed = target.log_density(proposed)
+        # log g(x) - log g(x*) for the independent rows (the walk is symmetric)
+        z_now = _whiten(chol, states[:, dims] - target.cloud_mean)
+        correction = np.where(independent, 0.5 * (np.sum(noise**2, axis=1) - z_now), 0.0)
+        log_u = np.log(rng.random(n))
+        with np.errstate(invalid="ignore"):
+            accept = log_u < log_proposed - log_target + correction
+        return np.where(accept[:, None], proposed, states)
+
+    def __repr__(self) -> str:
+        return f"IndependentMetropolis(fraction={self.fraction}, inflation={self.inflation})"
+
+
+def _whiten(chol: np.ndarray, centred: np.ndarray) -> np.ndarray:
+    """``|L^-1 x|^2`` per row of ``centred (N, d)`` for the lower factor ``L``."""
+    z = solve_triangular(chol, centred.T, lower=True)
+    return np.sum(z * z, axis=0)

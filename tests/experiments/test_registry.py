@@ -5,6 +5,7 @@ import textwrap
 import pytest
 from pydantic import BaseModel, ConfigDict
 
+import smc
 from experiments.errors import RegistryError
 from experiments.registry import ROLES, Registry
 
@@ -126,3 +127,14 @@ def test_unknown_role_and_duplicate_registration():
     reg.register("resampler", "r", lambda: None)
     with pytest.raises(RegistryError, match="already registered"):
         reg.register("resampler", "r", lambda: None)
+
+
+def test_tempered_update_mixes_in_independent_proposals_when_asked():
+    reg = Registry()
+    plain = reg.build("update", "tempered", {"n_moves": 3}, {})
+    assert plain.move is smc.random_walk_metropolis
+    mixed = reg.build(
+        "update", "tempered", {"independent_fraction": 0.4, "independent_inflation": 2.0}, {}
+    )
+    assert isinstance(mixed.move, smc.IndependentMetropolis)
+    assert (mixed.move.fraction, mixed.move.inflation) == (0.4, 2.0)

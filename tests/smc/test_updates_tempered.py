@@ -273,3 +273,56 @@ def test_prior_without_paired_density_is_rejected():
             likelihood=SHARP.likelihood,
             update=smc.TemperedUpdate(),
         )
+
+
+def _independent_without_correction(states, log_target, target, rng):
+    """WRONG: independent proposals from the cloud's Gaussian accepted by the target ratio
+    alone, without the proposal densities g(x) / g(x*)."""
+    n, dims = states.shape[0], target.dims
+    chol = np.linalg.cholesky(target.cloud_cov + 1e-12 * np.eye(dims.size))
+    proposed = states.copy()
+    proposed[:, dims] = target.cloud_mean + rng.standard_normal((n, dims.size)) @ chol.T
+    accept = np.log(rng.random(n)) < target.log_density(proposed) - log_target
+    return np.where(accept[:, None], proposed, states)
+
+
+@pytest.mark.parametrize("fraction", [0.5, 1.0])
+def test_independent_metropolis_matches_kalman(fraction):
+    move = smc.IndependentMetropolis(fraction=fraction, inflation=1.5)
+    c = compare_update_to_kalman(
+        SHARP, "bootstrap", smc.TemperedUpdate(move=move), 0.5, n_particles=100, n_frames=6
+    )
+    assert c.mean_stages > 2.0, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+
+
+def test_independent_proposals_without_their_density_fail_the_check():
+    wrong = smc.TemperedUpdate(move=_independent_without_correction)
+    c = compare_update_to_kalman(SHARP, "bootstrap", wrong, 0.5, n_particles=100, n_frames=6)
+    assert not (c.evidence_ok and c.means_ok), c
+
+
+@pytest.mark.parametrize(
+    "kwargs,exc,match",
+    [
+        ({"fraction": 0.0}, ValueError, "fraction"),
+        ({"fraction": 1.5}, ValueError, "fraction"),
+        ({"fraction": "half"}, TypeError, "fraction"),
+        ({"inflation": -1.0}, ValueError, "inflation"),
+        ({"inflation": float("nan")}, ValueError, "inflation"),
+    ],
+)
+def test_independent_metropolis_bad_arguments_name_the_argument(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        smc.IndependentMetropolis(**kwargs)
+
+
+def test_independent_metropolis_refuses_a_target_without_the_cloud():
+    target = smc.MoveTarget(
+        beta=0.5, dims=np.array([0]), cov=np.eye(1), parents=None,
+        evaluate=lambda x, p: (np.zeros(len(x)),) * 3, transition=lambda x, p: np.zeros(len(x)),
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="cloud"):
+        smc.IndependentMetropolis()(np.zeros((3, 1)), np.zeros(3), target,
+                                    np.random.default_rng(0))  # fmt: skip
