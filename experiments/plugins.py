@@ -40,6 +40,7 @@ from pydantic import BaseModel, ConfigDict, Field
 import smc
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
+from hand.tracking.joint_limits import JointLimits, PotentialSum
 from hand.tracking.keypoint_terms import KeypointImportance, KeypointLikelihood
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import branch_partitions
@@ -498,6 +499,11 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
             description="weight of the natural-motion model as a soft prior over joint "
             "angles (hand.tracking.natural_prior; 0: off)",
         )
+        joint_limits: bool = Field(
+            False,
+            description="refuse states outside the joint limits (hand.tracking.joint_limits; "
+            "a finger bent backwards projects like one bent forwards)",
+        )
         keypoints: float = Field(
             0.0,
             ge=0,
@@ -517,6 +523,7 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
         silhouette_weight: float,
         temperature: float,
         natural_prior: float,
+        joint_limits: bool,
         keypoints: float,
         keypoint_sigma_px: float,
         keypoint_dof: float,
@@ -526,16 +533,22 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
 
         e = EdgeLikelihood(model, state_space, **edge.model_dump())
         s = SilhouetteLikelihood(model, state_space, **silhouette.model_dump())
-        prior = None
-        if natural_prior > 0:
+        potentials: list[Any] = []
+        if natural_prior > 0 or joint_limits:
             if state_space.kind == "joint":
                 groups = _branch_groups(model, state_space)[1]
             else:  # one part carries the prior; a configuration space has no branches
                 n_parts = len(_branch_groups(model, _joint_twin(state_space))[1])
                 groups = [list(range(state_space.n_joints))] + [[]] * (n_parts - 1)
-            prior = NaturalPosePrior(
+        if natural_prior > 0:
+            potentials.append(NaturalPosePrior(
                 state_space, *ppca_covariance(motion_model), natural_prior, groups
-            )
+            ))  # fmt: skip
+        if joint_limits:
+            potentials.append(JointLimits(state_space, model.lower, model.upper, groups))
+        prior = None
+        if potentials:
+            prior = potentials[0] if len(potentials) == 1 else PotentialSum(potentials)
         image = CombinedLikelihood(
             [(e, edge_weight), (s, silhouette_weight)], temperature=temperature, prior=prior
         )

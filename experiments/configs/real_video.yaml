@@ -11,7 +11,10 @@
 # the background's texture is ignored. Real motion here is fast (a tenth of the hand length
 # per frame at the median) and rotates the hand in the image: the dynamics are
 # heavy-tailed (the fused tracker's wide, with resets of each finger to the natural-motion
-# model).
+# model). Every method refuses hands outside the joint limits (joint_limits: true): seen
+# along the camera axis a finger bent backwards projects like one bent forwards, and without
+# it the fused tracker's joint angles left the limits in 99.9 % of the frames (up to 517
+# degrees off) while its keypoints stayed on the hand.
 #   * edges: the paper's observation model (edges + silhouette) alone; edges_recovery adds
 #     ICONDENSATION from the silhouette (no detector);
 #   * fused: the same, fused with MediaPipe Hands' keypoints (sequence.detector, an extra:
@@ -47,7 +50,9 @@ methods:
       name: heavy_tailed
       params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0, sigma_translation_px: 6.0,
                sigma_rotation_rad: 0.06, sigma_log_scale: 0.02}
-    likelihood: {name: edge_silhouette, params: {temperature: 4.0, natural_prior: 4.0}}
+    likelihood:
+      name: edge_silhouette
+      params: {temperature: 4.0, natural_prior: 4.0, joint_limits: true}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
@@ -61,7 +66,9 @@ methods:
       params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0, sigma_translation_px: 6.0,
                sigma_rotation_rad: 0.06, sigma_log_scale: 0.02}
     proposal: {name: silhouette_driven, params: {fraction: 0.1}}
-    likelihood: {name: edge_silhouette, params: {temperature: 4.0, natural_prior: 4.0}}
+    likelihood:
+      name: edge_silhouette
+      params: {temperature: 4.0, natural_prior: 4.0, joint_limits: true}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
@@ -87,7 +94,7 @@ methods:
     proposal: {name: keypoint_driven, params: {fraction: 0.3}}
     likelihood:
       name: edge_silhouette
-      params: {temperature: 64.0, keypoints: 5.0, keypoint_dof: 10.0}
+      params: {temperature: 64.0, keypoints: 5.0, keypoint_dof: 10.0, joint_limits: true}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 8, max_stages: 12}}
     n_particles: 300
     ess_threshold: 1.0

@@ -30,6 +30,7 @@ from hand import (
     named_pose,
 )
 from hand.model.detector import MISSING_DETECTOR, MediaPipeHands, detector_available
+from hand.model.joints import JOINT_LIMITS, JOINT_NAMES
 from hand.model.keypoints import TIP_KEYPOINTS
 from hand.model.synthetic import clutter_background
 from tests.shared_data import require_real_video
@@ -549,3 +550,24 @@ def test_weak_perspective_method_runs_and_writes_its_tilt(clip_dir, tmp_path):
     # the rendered clip faces the camera: the tilt stays near the start's zero, yet moves
     assert np.all(np.abs(roll) < 0.3) and np.all(np.abs(pitch) < 0.3)
     assert np.abs(roll).max() > 0 and np.abs(pitch).max() > 0
+
+
+def test_joint_limits_keep_the_estimated_angles_anatomical(clip_dir, tmp_path):
+    """A wide random walk leaves the joint limits; with ``joint_limits`` no estimate does."""
+    data = _config(clip_dir)
+    wide = {"name": "gaussian_ax", "params": {"sigma_deg": 8.0, "sigma_translation_px": 2.0}}
+    free = {**data["methods"][0], "name": "free", "prior": wide, "n_particles": 200}
+    limits = {"name": "edge_silhouette", "params": {"joint_limits": True}}
+    held = {**free, "name": "held", "likelihood": limits}
+    data["methods"] = [free, held]
+    result = run_experiment(config_from_dict(data), tmp_path / "out", progress=False)
+    assert all(r.ok for r in result.records), [getattr(r, "error", r) for r in result.records]
+    lo, hi = (np.array([JOINT_LIMITS[j][k] for j in JOINT_NAMES]) for k in (0, 1))
+
+    def outside(method: str) -> np.ndarray:
+        frames = parse_csv((tmp_path / "out" / method / "frames.csv").read_text())
+        angles = np.column_stack([np.asarray(frames[f"est_{j}"], float) for j in JOINT_NAMES])
+        return (angles < lo - 1e-9) | (angles > hi + 1e-9)
+
+    assert outside("free").any()
+    assert not outside("held").any()

@@ -14,6 +14,7 @@ from hand.motion.natural_motion import NaturalMotionModel
 from hand.testing import log_likelihood_reference
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
+from hand.tracking.joint_limits import JointLimits, PotentialSum
 from hand.tracking.natural_prior import NaturalPosePrior, ppca_covariance
 from hand.tracking.partitions import branch_partitions
 from hand.tracking.priors import ScaleMixturePrior
@@ -187,3 +188,47 @@ def test_partitioned_update_runs_on_the_hand_and_replays(scene):
     tips = model.project(*space.to_render(a.means[-1:])).end_effector_tips
     true_tips = model.project(*space.to_render(truth[None])).end_effector_tips
     assert np.abs(tips - true_tips).max() < 8.0
+
+
+# ------------------------------------------------------------------ joint limits
+def test_joint_limits_refuse_exactly_the_states_outside_and_mark_their_part(scene):
+    model, space, obs, truth = scene
+    groups = [[c - 2 for c in g if c >= 2] for g in branch_partitions(model, space).state_dims]
+    limits = JointLimits(space, model.lower, model.upper, groups)
+    rng = np.random.default_rng(5)
+    x = truth + np.concatenate([np.zeros((200, 2)), rng.normal(0, 40, (200, 20))], axis=1)
+    theta = x[:, 2:]
+    outside = (theta < model.lower) | (theta > model.upper)
+    np.testing.assert_array_equal(np.isinf(limits.log_density(x)), outside.any(axis=1))
+    assert np.all(limits.log_density(x)[~outside.any(axis=1)] == 0.0)
+    parts = limits.log_density_parts(x)
+    for part, group in enumerate(groups):
+        want = outside[:, group].any(axis=1) if group else np.zeros(200, bool)
+        np.testing.assert_array_equal(np.isinf(parts[:, part]), want)
+    np.testing.assert_array_equal(parts.sum(1), limits.log_density(x))
+    # in the likelihood: -inf outside, unchanged inside, alone or summed with the natural prior
+    natural = NaturalPosePrior(space, *ppca_covariance(NaturalMotionModel.default()), 1.0, groups)
+    plain = CombinedLikelihood([(EdgeLikelihood(model, space), 1.0)], prior=natural)
+    both = CombinedLikelihood(
+        [(EdgeLikelihood(model, space), 1.0)], prior=PotentialSum([natural, limits])
+    )
+    a, b = plain.log_likelihood(x, obs), both.log_likelihood(x, obs)
+    inside = ~outside.any(axis=1)
+    np.testing.assert_array_equal(b[inside], a[inside])
+    assert np.all(b[~inside] == -np.inf)
+    np.testing.assert_array_equal(both.log_likelihood_parts(x, obs).sum(1) == -np.inf, ~inside)
+
+
+def test_joint_limits_bad_arguments():
+    space = StateSpace.joint_space(ArticulatedModel(cardboard_hand()).joint_names)
+    lo, hi = np.zeros(20), np.ones(20)
+    with pytest.raises(ValueError, match="lower and upper"):
+        JointLimits(space, lo[:5], hi)
+    with pytest.raises(ValueError, match="lower <= upper"):
+        JointLimits(space, hi, lo)
+    with pytest.raises(ValueError, match="groups"):
+        JointLimits(space, lo, hi, groups=[[0, 1], [1]])
+    with pytest.raises(ValueError, match="states"):
+        JointLimits(space, lo, hi).log_density(np.zeros((3, 5)))
+    with pytest.raises(ValueError, match="at least one"):
+        PotentialSum([])

@@ -1,0 +1,144 @@
+"""The joint limits as a hard constraint on tracker states, and a sum of state potentials.
+
+A random-walk or heavy-tailed prior in joint space does not know the hand's anatomy, and
+under an orthographic camera a finger bent backwards projects much like one bent forwards:
+on real frames a tracker free to leave the limits settles, in some frames, with the index
+PIP at -136 degrees (limits -10 to 120), its keypoints where they should be and its joint
+angles meaningless. :class:`JointLimits` is the potential ``log 1[theta(x) within the
+limits]`` (0 inside, ``-inf`` outside): added to the log likelihood, the filter's target
+becomes the dynamics restricted to anatomical hands, ``p(x_t | x_{t-1}) 1[x_t in A]
+p(z_t | x_t)``, a Feynman-Kac potential like the natural prior's, and children or MCMC
+proposals outside the limits get zero weight or are rejected. The price: a proposal that
+rarely lands inside (a wide random walk from a start with several joints at their limits)
+can leave no particle with a positive weight, which the filter reports as a
+``DegenerateWeightsError`` naming the frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["JointLimits", "PotentialSum"]
+
+
+class JointLimits:
+    """``0`` where a state's joint angles lie within ``[lower, upper]``, else ``-inf``.
+
+    Parameters
+    ----------
+    state_space
+        The tracker's :class:`hand.tracking.state_space.StateSpace` (joint or configuration
+        space; states are mapped to joint angles first).
+    lower, upper
+        ``(J,)`` limits in degrees (e.g. ``ArticulatedModel.lower`` and ``.upper``).
+    groups
+        Ordered groups of joint indices for :meth:`log_density_parts`: a violated joint makes
+        its group's column ``-inf`` (default: one part).
+    tolerance_deg
+        Slack beyond the limits (degrees) before a state is refused.
+
+    Examples
+    --------
+    >>> from hand.model.joints import JOINT_LIMITS, JOINT_NAMES
+    >>> from hand.tracking.state_space import StateSpace
+    >>> space = StateSpace.joint_space(JOINT_NAMES)
+    >>> lo, hi = (np.array([JOINT_LIMITS[j][k] for j in JOINT_NAMES]) for k in (0, 1))
+    >>> limits = JointLimits(space, lo, hi)
+    >>> bent_back = np.zeros((1, space.dim)); bent_back[0, 2 + 6] = -90.0  # index PIP
+    >>> limits.log_density(np.vstack([np.zeros((1, space.dim)), bent_back])).tolist()
+    [0.0, -inf]
+    """
+
+    def __init__(
+        self,
+        state_space: Any,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        groups: Sequence[Sequence[int]] | None = None,
+        tolerance_deg: float = 0.0,
+    ) -> None:
+        n_joints = state_space.n_joints
+        lo, hi = (np.asarray(v, dtype=float).reshape(-1) for v in (lower, upper))
+        if lo.shape != (n_joints,) or hi.shape != (n_joints,):
+            raise ValueError(
+                f"lower and upper must be ({n_joints},) vectors, got {lo.shape} and {hi.shape}"
+            )
+        if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo > hi):
+            raise ValueError("lower and upper must be numbers with lower <= upper")
+        if not (np.isfinite(tolerance_deg) and tolerance_deg >= 0):
+            raise ValueError(f"tolerance_deg must be a finite number >= 0, got {tolerance_deg}")
+        self.state_space = state_space
+        self.lower = lo - tolerance_deg
+        self.upper = hi + tolerance_deg
+        groups = [list(range(n_joints))] if groups is None else groups
+        self.groups = [np.asarray(list(g), dtype=np.int64) for g in groups]
+        seen = np.concatenate(self.groups) if self.groups else np.zeros(0, dtype=np.int64)
+        if seen.size and (seen.min() < 0 or seen.max() >= n_joints):
+            raise ValueError(f"groups must hold joint indices in [0, {n_joints})")
+        if np.unique(seen).size != seen.size:
+            raise ValueError("groups must not share joints")
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.state_space.dim
+
+    def _outside(self, states: np.ndarray) -> np.ndarray:
+        """``(N, J)`` True where a joint angle lies outside its limits."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != self.state_space.dim:
+            raise ValueError(
+                f"states must be (N, {self.state_space.dim}), got shape {states.shape}"
+            )
+        _, art = self.state_space.split(states)
+        theta = self.state_space.articulation_to_joint_angles(art)
+        return (theta < self.lower) | (theta > self.upper)
+
+    def log_density(self, states: np.ndarray) -> np.ndarray:
+        """``(N,)``: 0 within the limits, ``-inf`` outside."""
+        return np.where(self._outside(states).any(axis=1), -np.inf, 0.0)
+
+    def log_density_parts(self, states: np.ndarray) -> np.ndarray:
+        """``(N, K)``: ``-inf`` in the column of each group with a joint outside its limits
+        (rows sum to :meth:`log_density` when the groups cover every joint)."""
+        outside = self._outside(states)
+        out = np.zeros((outside.shape[0], len(self.groups)))
+        for part, group in enumerate(self.groups):
+            if group.size:
+                out[outside[:, group].any(axis=1), part] = -np.inf
+        return out
+
+
+class PotentialSum:
+    """The sum of state potentials (each with ``log_density`` and ``log_density_parts``).
+
+    Parameters
+    ----------
+    potentials
+        At least one, e.g. a :class:`hand.tracking.natural_prior.NaturalPosePrior` and a
+        :class:`JointLimits` over the same state space and groups.
+    """
+
+    def __init__(self, potentials: Sequence[Any]) -> None:
+        self.potentials = list(potentials)
+        if not self.potentials:
+            raise ValueError("potentials must hold at least one potential")
+        dims = {p.dim for p in self.potentials}
+        if len(dims) != 1:
+            raise ValueError(f"the potentials have different state dimensions: {sorted(dims)}")
+
+    @property
+    def dim(self) -> int:
+        """State dimension D."""
+        return self.potentials[0].dim
+
+    def log_density(self, states: np.ndarray) -> np.ndarray:
+        """``(N,)`` sum of the potentials' log densities."""
+        return sum(p.log_density(states) for p in self.potentials)
+
+    def log_density_parts(self, states: np.ndarray) -> np.ndarray:
+        """``(N, K)`` sum of the potentials' parts (they must use the same groups)."""
+        return sum(p.log_density_parts(states) for p in self.potentials)
