@@ -108,10 +108,10 @@ class ObjectConfig(StrictModel):
     hand_breadth: float | None = Field(
         None, gt=0, description="HB, across the metacarpals, pixels (default 0.455 HL)"
     )
-    distal_ratio: float = Field(
-        1.0, gt=0, description="length of the fingers' distal segments relative to the "
-        "anthropometric table (keypoint datasets' fingertips lie about 1.2-1.4 times as far; "
-        "sequence.init: keypoints fits it)",
+    distal_ratio: float | None = Field(
+        None, gt=0, description="length of the fingers' distal segments relative to the "
+        "anthropometric table (keypoint datasets' fingertips lie about 1.2-1.4 times as far); "
+        "default: fitted by sequence.init: keypoints, else 1",
     )  # fmt: skip
     handedness: Literal["right", "left", "auto"] = Field(
         "right",

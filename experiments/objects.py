@@ -38,7 +38,8 @@ def build_object(obj: ObjectConfig) -> tuple[ArticulatedSpec, ArticulatedModel, 
     if obj.kind == "hand":
         side = "right" if obj.handedness == "auto" else obj.handedness
         spec = cardboard_hand(
-            obj.hand_length, obj.hand_breadth, handedness=side, distal_ratio=obj.distal_ratio
+            obj.hand_length, obj.hand_breadth, handedness=side,
+            distal_ratio=obj.distal_ratio or 1.0,
         )
         return spec, ArticulatedModel(spec), float(obj.hand_length)
     spec = load_spec(resolve_package_path(str(obj.path)))

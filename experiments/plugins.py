@@ -452,6 +452,10 @@ def _tempered_update(
     """
 
     move = None
+    if not 0.0 <= independent_fraction <= 1.0:
+        raise ValueError(f"independent_fraction must be in [0, 1], got {independent_fraction}")
+    if not independent_inflation > 0.0:
+        raise ValueError(f"independent_inflation must be positive, got {independent_inflation}")
     if independent_fraction:
         move = smc.IndependentMetropolis(independent_fraction, independent_inflation)
     return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale, move)

@@ -37,7 +37,7 @@ from hand.model.render import render_silhouettes
 from hand.model.skin import SkinColourModel
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
-from hand.tracking.keypoint_fit import KeypointFit, fit_to_keypoints
+from hand.tracking.keypoint_fit import DISTAL_RATIOS, KeypointFit, fit_to_keypoints
 from hand.tracking.silhouette import SilhouetteLikelihood
 from hand.tracking.silhouette_importance import SilhouetteImportance
 from hand.tracking.state_space import StateSpace
@@ -204,13 +204,19 @@ def detect_keypoints(seq: SequenceConfig, images: np.ndarray) -> tuple[np.ndarra
 
 
 def initial_fit(
-    seq: SequenceConfig, truth: np.ndarray | None, detected: np.ndarray | None, handedness: str
+    seq: SequenceConfig,
+    truth: np.ndarray | None,
+    detected: np.ndarray | None,
+    handedness: str,
+    distal_ratio: float | None = None,
 ) -> KeypointFit:
-    """The hand fitted to the first frame's keypoints (truth first, else the detector's)."""
+    """The hand fitted to the first frame's keypoints (truth first, else the detector's);
+    ``distal_ratio`` fixes the fingers' distal segments (``None``: fitted)."""
+    ratios = DISTAL_RATIOS if distal_ratio is None else (distal_ratio,)
     for source, kp in (("keypoint truth", truth), ("detector", detected)):
         if kp is not None and np.isfinite(kp[0]).all(axis=1).sum() >= 6:
             try:
-                return fit_to_keypoints(kp[0], handedness=handedness)
+                return fit_to_keypoints(kp[0], handedness=handedness, distal_ratios=ratios)
             except ValueError as err:
                 raise SequenceError(f"sequence.init keypoints ({source}): {err}") from None
     why = ""
@@ -297,7 +303,7 @@ def search_start(
     for side in sides:
         spec = cardboard_hand(object_config.hand_length, object_config.hand_breadth,
                               handedness=side,
-                              distal_ratio=object_config.distal_ratio)  # fmt: skip
+                              distal_ratio=object_config.distal_ratio or 1.0)  # fmt: skip
         model = ArticulatedModel(spec)
         space = StateSpace.joint_space(model.joint_names, pose="similarity")
         # the size from object.hand_length, not the blob's area (a skin-coloured background

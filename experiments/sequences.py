@@ -619,7 +619,9 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         if config.object.kind != "hand":
             raise SequenceError("sequence.init 'keypoints' fits a hand: object.kind must be 'hand'")
         handedness = config.object.handedness
-        fit = initial_fit(seq, inputs.truth_keypoints, detected, handedness)
+        fit = initial_fit(
+            seq, inputs.truth_keypoints, detected, handedness, config.object.distal_ratio
+        )
         model = ArticulatedModel(fit.spec())
         init_angles, init_pose = fit.joint_angles.copy(), fit.pose.copy()
         notes.append(
@@ -647,7 +649,7 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         model = ArticulatedModel(
             cardboard_hand(config.object.hand_length, config.object.hand_breadth,
                            handedness=found.handedness,
-                           distal_ratio=config.object.distal_ratio)  # fmt: skip
+                           distal_ratio=config.object.distal_ratio or 1.0)  # fmt: skip
         )
         init_angles, init_pose = found.angles, found.pose
         notes.append(

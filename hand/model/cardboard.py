@@ -18,6 +18,9 @@ Examples
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 
 from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
@@ -63,6 +66,14 @@ _SPLAY = {"thumb": 30.0, "index": 4.0, "middle": 0.0, "ring": -4.0, "little": -9
 _THUMB_BENDS = (-6.0, -4.0)
 
 
+def _positive(value: object) -> bool:
+    """A finite real number > 0 (numpy scalars included, booleans not)."""
+    return (
+        isinstance(value, numbers.Real) and not isinstance(value, bool)
+        and math.isfinite(value) and value > 0
+    )  # fmt: skip
+
+
 def cardboard_hand(
     hand_length: float = DEFAULT_HAND_LENGTH,
     hand_breadth: float | None = None,
@@ -92,8 +103,8 @@ def cardboard_hand(
         real frames of Ge et al. 2019 the index tip lies 1.37 and the middle tip 1.21 table
         lengths from the DIP). :func:`hand.tracking.keypoint_fit.fit_to_keypoints` fits it.
         ``hand_length`` stays the nominal HL: with a ratio ``r`` the middle finger reaches
-        ``(1 + 0.108 (r - 1)) HL``. The thumb's distal segment is not scaled (its table
-        length matches the tip).
+        ``(0.99 + 0.108 (r - 1)) HL`` from the wrist (0.99 HL with the table). The thumb's
+        distal segment is not scaled (its table length matches the tip).
 
     Returns
     -------
@@ -110,8 +121,7 @@ def cardboard_hand(
         raise ValueError(f"hand_breadth must be a positive number of pixels, got {hand_breadth}")
     if handedness not in ("right", "left"):
         raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
-    if not (isinstance(distal_ratio, int | float) and np.isfinite(distal_ratio)
-            and distal_ratio > 0):  # fmt: skip
+    if not _positive(distal_ratio):
         raise ValueError(f"distal_ratio must be a positive number, got {distal_ratio!r}")
     # The model's lateral axis v points to the image left; the radial (thumb) side of a right
     # hand seen palm-on is the image right, i.e. -v.

@@ -11,7 +11,11 @@ p(z_t | x_t)``, a Feynman-Kac potential like the natural prior's, and children o
 proposals outside the limits get zero weight or are rejected. The price: a proposal that
 rarely lands inside (a wide random walk from a start with several joints at their limits)
 can leave no particle with a positive weight, which the filter reports as a
-``DegenerateWeightsError`` naming the frame.
+``DegenerateWeightsError`` naming the frame. Inside a tempered update the constraint is part
+of the tempered likelihood: when more than ``1 - target_ess`` of the children lie outside,
+no exponent keeps the target ESS and the first stage ends at a tiny exponent, in effect a
+resampling into the limits followed by the moves; that stage counts against
+``max_stages``.
 """
 
 from __future__ import annotations
@@ -141,4 +145,11 @@ class PotentialSum:
 
     def log_density_parts(self, states: np.ndarray) -> np.ndarray:
         """``(N, K)`` sum of the potentials' parts (they must use the same groups)."""
-        return sum(p.log_density_parts(states) for p in self.potentials)
+        parts = [np.asarray(p.log_density_parts(states), dtype=float) for p in self.potentials]
+        shapes = {x.shape for x in parts}
+        if len(shapes) != 1:
+            raise ValueError(
+                f"the potentials give parts of different shapes {sorted(shapes)}: build them "
+                "with the same groups"
+            )
+        return np.sum(parts, axis=0)

@@ -9,7 +9,9 @@ trust-region reflective) over the similarity pose ``[tx, ty, rotation, log_scale
 camera and one bent back project alike; the joint limits and the pull choose the natural
 one). The hand length is the fitted scale times the model's nominal length; the breadth ratio
 HB/HL, which a similarity cannot absorb, is chosen from a grid of anthropometric values
-(Buchholz et al. 1992 give 0.455 for an average adult) by the residual.
+(Buchholz et al. 1992 give 0.455 for an average adult) by the residual, and so is the
+length of the fingers' distal segments relative to the table (``distal_ratio``: datasets
+mark the fingertip at the end of the skin, beyond the table's joint-centre segment).
 
 Examples
 --------
@@ -31,7 +33,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from hand.model.cardboard import BREADTH_RATIO, DEFAULT_HAND_LENGTH, HAND_POSES, cardboard_hand
+from hand.model.cardboard import (
+    BREADTH_RATIO,
+    DEFAULT_HAND_LENGTH,
+    HAND_POSES,
+    _positive,
+    cardboard_hand,
+)
 from hand.model.joints import JOINT_NAMES
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.model.kinematics import ArticulatedModel
@@ -46,8 +54,10 @@ __all__ = [
 BREADTH_RATIOS: tuple[float, ...] = (0.40, 0.43, BREADTH_RATIO, 0.48, 0.51, 0.54)
 #: Finger distal-segment ratios tried by :func:`fit_to_keypoints` (``distal_ratio`` of
 #: :func:`hand.model.cardboard.cardboard_hand`; 1 is the joint-centre table, datasets' skin
-#: tips lie up to about 1.4 times as far out).
-DISTAL_RATIOS: tuple[float, ...] = (0.85, 1.0, 1.15, 1.3, 1.45)
+#: tips lie up to about 1.4 times as far out). None below 1: a shorter tip has no anatomical
+#: reading, and a curled hand of the table's proportions would otherwise fit one (a fist
+#: picked 0.85, the ratio absorbing the pose's residual).
+DISTAL_RATIOS: tuple[float, ...] = (1.0, 1.15, 1.3, 1.45)
 
 
 @dataclass(frozen=True)
@@ -173,9 +183,7 @@ def fit_to_keypoints(
     if not breadth_ratios:
         raise ValueError("breadth_ratios must name at least one HB/HL ratio")
     distal_ratios = tuple(distal_ratios)
-    if not distal_ratios or not all(
-        isinstance(r, int | float) and np.isfinite(r) and r > 0 for r in distal_ratios
-    ):
+    if not distal_ratios or not all(_positive(r) for r in distal_ratios):
         raise ValueError(
             f"distal_ratios must name at least one positive ratio, got {distal_ratios!r}"
         )

@@ -571,3 +571,13 @@ def test_joint_limits_keep_the_estimated_angles_anatomical(clip_dir, tmp_path):
 
     assert outside("free").any()
     assert not outside("held").any()
+
+
+def test_object_distal_ratio_fixes_what_the_keypoint_start_would_fit(clip_dir):
+    fitted = build_scene(config_from_dict(_config(clip_dir)))
+    assert "distal segments" not in fitted.spec.description  # the rendered clip: the table
+    data = _config(clip_dir)
+    data["object"]["distal_ratio"] = 1.3
+    fixed = build_scene(config_from_dict(data))
+    assert "finger distal segments x 1.3" in fixed.spec.description
+    assert any("distal segments x 1.3" in note for note in fixed.sequence.notes)

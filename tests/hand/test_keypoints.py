@@ -69,6 +69,9 @@ def test_fit_recovers_the_fingers_distal_ratio():
     assert "distal segments x 1.3" in fit.spec().description
     table = fit_to_keypoints(kp, handedness="left", distal_ratios=(1.0,))
     assert table.distal_ratio == 1.0 and table.rms_px > fit.rms_px + 1.0
+    # a curled hand of the table's proportions keeps the table (the ratio must not absorb
+    # the pose's residual)
+    assert fit_to_keypoints(_truth(pose_name="fist")[3], handedness="left").distal_ratio == 1.0
     with pytest.raises(ValueError, match="distal_ratios"):
         fit_to_keypoints(kp, distal_ratios=())
     with pytest.raises(ValueError, match="distal_ratios"):

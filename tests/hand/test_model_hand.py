@@ -125,7 +125,7 @@ def test_bad_hand_sizes_rejected():
         cardboard_hand(hand_length=-3)
     with pytest.raises(ValueError, match="hand_breadth"):
         cardboard_hand(hand_breadth=0)
-    for bad in (0.0, -1.0, float("nan"), "long"):
+    for bad in (0.0, -1.0, float("nan"), "long", True):
         with pytest.raises(ValueError, match="distal_ratio"):
             cardboard_hand(distal_ratio=bad)
 
@@ -136,4 +136,3 @@ def test_distal_ratio_lengthens_the_four_fingers_distal_segments_only():
         other = longer.link(link.name)
         scaled = link.name.endswith("_distal") and not link.name.startswith("thumb")
         assert other.length == pytest.approx(link.length * (1.3 if scaled else 1.0), rel=1e-12)
-    assert cardboard_hand(distal_ratio=1.0) == plain

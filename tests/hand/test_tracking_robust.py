@@ -232,3 +232,6 @@ def test_joint_limits_bad_arguments():
         JointLimits(space, lo, hi).log_density(np.zeros((3, 5)))
     with pytest.raises(ValueError, match="at least one"):
         PotentialSum([])
+    mixed = PotentialSum([JointLimits(space, lo, hi), JointLimits(space, lo, hi, [[0], [1]])])
+    with pytest.raises(ValueError, match="same groups"):
+        mixed.log_density_parts(np.zeros((2, space.dim)))

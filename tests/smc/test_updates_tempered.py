@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import smc
+from smc.updates import moves
 from tests.smc.models import model_1d, model_4d
 from tests.smc.update_models import compare_update_to_kalman, sharp_1d
 
@@ -326,3 +327,34 @@ def test_independent_metropolis_refuses_a_target_without_the_cloud():
     with pytest.raises(ValueError, match="cloud"):
         smc.IndependentMetropolis()(np.zeros((3, 1)), np.zeros(3), target,
                                     np.random.default_rng(0))  # fmt: skip
+
+
+def _stationary_after_moves(kernel, n_moves=20, n=20000):
+    """Moments of exact N(0, 1) draws after ``n_moves`` of ``kernel`` on that target, the
+    independent proposals centred off it (mean 1, sd 0.5 before inflation)."""
+    rng = np.random.default_rng(8)
+    x = rng.standard_normal((n, 1))
+
+    def evaluate(states, parents):
+        zero = np.zeros(states.shape[0])
+        return zero, zero, -0.5 * states[:, 0] ** 2
+
+    target = smc.MoveTarget(
+        beta=1.0, dims=np.array([0]), cov=np.array([[0.5]]), parents=None, evaluate=evaluate,
+        transition=lambda s, p: np.zeros(s.shape[0]), cloud_mean=np.array([1.0]),
+        cloud_cov=np.array([[0.25]]),
+    )  # fmt: skip
+    for _ in range(n_moves):
+        x = kernel(x, target.log_density(x), target, rng)
+    return float(x.mean()), float(x.var())
+
+
+def test_independent_metropolis_leaves_an_off_centre_target_invariant(monkeypatch):
+    kernel = smc.IndependentMetropolis(fraction=1.0, inflation=1.5)
+    mean, var = _stationary_after_moves(kernel)
+    assert abs(mean) < 0.05 and abs(var - 1.0) < 0.08, (mean, var)
+    # half of the proposal-density ratio with the wrong sign: the same check fails
+    whiten = moves._whiten
+    monkeypatch.setattr(moves, "_whiten", lambda chol, centred: -whiten(chol, centred))
+    mean, var = _stationary_after_moves(kernel)
+    assert not (abs(mean) < 0.05 and abs(var - 1.0) < 0.08), (mean, var)
