@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from hand.tracking.natural_prior import joint_groups
+
 __all__ = ["JointLimits", "PotentialSum"]
 
 
@@ -77,13 +79,7 @@ class JointLimits:
         self.state_space = state_space
         self.lower = lo - tolerance_deg
         self.upper = hi + tolerance_deg
-        groups = [list(range(n_joints))] if groups is None else groups
-        self.groups = [np.asarray(list(g), dtype=np.int64) for g in groups]
-        seen = np.concatenate(self.groups) if self.groups else np.zeros(0, dtype=np.int64)
-        if seen.size and (seen.min() < 0 or seen.max() >= n_joints):
-            raise ValueError(f"groups must hold joint indices in [0, {n_joints})")
-        if np.unique(seen).size != seen.size:
-            raise ValueError("groups must not share joints")
+        self.groups = joint_groups(groups, n_joints)
 
     @property
     def dim(self) -> int:

@@ -30,7 +30,7 @@ import numpy as np
 
 from smc.gaussian import LOG_2PI, check_covariance
 
-__all__ = ["NaturalPosePrior", "ppca_covariance"]
+__all__ = ["NaturalPosePrior", "ppca_covariance", "joint_groups"]
 
 
 def ppca_covariance(model: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -56,6 +56,25 @@ def ppca_covariance(model: Any) -> tuple[np.ndarray, np.ndarray]:
     resid = float(rest.mean()) if rest.size else float(lam.min()) * 1e-2
     cov = p.T @ np.diag(lam) @ p + resid * (np.eye(j) - p.T @ p)
     return np.asarray(model.mean, dtype=float).copy(), 0.5 * (cov + cov.T)
+
+
+def joint_groups(groups: Sequence[Sequence[int]] | None, n_joints: int) -> list[np.ndarray]:
+    """Ordered groups of joint indices for a potential's parts, checked (``None``: one part
+    with every joint).
+
+    Raises
+    ------
+    ValueError
+        An index outside ``[0, n_joints)`` or a joint in two groups.
+    """
+    groups = [list(range(n_joints))] if groups is None else groups
+    out = [np.asarray(list(group), dtype=np.int64) for group in groups]
+    seen = np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+    if seen.size and (seen.min() < 0 or seen.max() >= n_joints):
+        raise ValueError(f"groups must hold joint indices in [0, {n_joints})")
+    if np.unique(seen).size != seen.size:
+        raise ValueError("groups must not share joints")
+    return out
 
 
 class NaturalPosePrior:
@@ -108,14 +127,7 @@ class NaturalPosePrior:
         self.weight = float(weight)
         self.precision = np.linalg.inv(cov)
         self._log_norm = -0.5 * n_joints * LOG_2PI - float(np.log(np.diag(chol)).sum())
-        if groups is None:
-            groups = [list(range(n_joints))]
-        self.groups = [np.asarray(list(group), dtype=np.int64) for group in groups]
-        seen = np.concatenate(self.groups) if self.groups else np.zeros(0, dtype=np.int64)
-        if seen.size and (seen.min() < 0 or seen.max() >= n_joints):
-            raise ValueError(f"groups must hold joint indices in [0, {n_joints})")
-        if np.unique(seen).size != seen.size:
-            raise ValueError("groups must not share joints")
+        self.groups = joint_groups(groups, n_joints)
 
     @property
     def dim(self) -> int:

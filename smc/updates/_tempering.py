@@ -17,7 +17,7 @@ import numpy as np
 
 from smc.errors import DegenerateWeightsError
 from smc.logmath import log_sum_exp
-from smc.updates.base import FrameContext, check_states_output, weighted_covariance
+from smc.updates.base import FrameContext, check_states_output, weighted_mean_and_covariance
 from smc.updates.moves import MoveKernel, MoveTarget
 
 Evaluate = Callable[[np.ndarray, np.ndarray | None], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -210,9 +210,7 @@ def temper(
         betas.append(beta)
         if beta >= 1.0:
             return increment, betas
-        cov = weighted_covariance(cloud.x[:, dims], cloud.log_w)
-        w = np.exp(cloud.log_w - log_sum_exp(cloud.log_w))
-        mean = (w / w.sum()) @ cloud.x[:, dims]
+        mean, cov = weighted_mean_and_covariance(cloud.x[:, dims], cloud.log_w)
         cloud.take(ctx.resample(cloud.log_w))
         cloud.log_w = np.full(n, -math.log(n))
         total = 0.0

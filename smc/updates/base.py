@@ -31,6 +31,7 @@ __all__ = [
     "validate_partitions",
     "check_partitions_in_range",
     "weighted_covariance",
+    "weighted_mean_and_covariance",
 ]
 
 
@@ -166,10 +167,19 @@ def weighted_covariance(states: np.ndarray, log_weights: np.ndarray) -> np.ndarr
     numpy.ndarray
         ``sum_i w_i (x_i - m)(x_i - m)^T`` with ``m`` the weighted mean.
     """
+    return weighted_mean_and_covariance(states, log_weights)[1]
+
+
+def weighted_mean_and_covariance(
+    states: np.ndarray, log_weights: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(d,)`` weighted mean and ``(d, d)`` covariance of ``states (N, d)`` (see
+    :func:`weighted_covariance`)."""
     w = np.exp(log_weights - log_sum_exp(log_weights))
     w /= w.sum()
-    centred = states - w @ states
-    return (centred * w[:, None]).T @ centred
+    mean = w @ states
+    centred = states - mean
+    return mean, (centred * w[:, None]).T @ centred
 
 
 # ---------------------------------------------------------------------------- context
