@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from hand.tracking.natural_prior import joint_groups
+from hand.tracking.natural_prior import joint_groups, states_joint_angles
 
 __all__ = ["JointLimits", "PotentialSum"]
 
@@ -88,13 +88,7 @@ class JointLimits:
 
     def _outside(self, states: np.ndarray) -> np.ndarray:
         """``(N, J)`` True where a joint angle lies outside its limits."""
-        states = np.asarray(states, dtype=float)
-        if states.ndim != 2 or states.shape[1] != self.state_space.dim:
-            raise ValueError(
-                f"states must be (N, {self.state_space.dim}), got shape {states.shape}"
-            )
-        _, art = self.state_space.split(states)
-        theta = self.state_space.articulation_to_joint_angles(art)
+        theta = states_joint_angles(self.state_space, states)
         return (theta < self.lower) | (theta > self.upper)
 
     def log_density(self, states: np.ndarray) -> np.ndarray:

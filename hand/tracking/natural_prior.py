@@ -30,7 +30,7 @@ import numpy as np
 
 from smc.gaussian import LOG_2PI, check_covariance
 
-__all__ = ["NaturalPosePrior", "ppca_covariance", "joint_groups"]
+__all__ = ["NaturalPosePrior", "ppca_covariance", "joint_groups", "states_joint_angles"]
 
 
 def ppca_covariance(model: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -75,6 +75,16 @@ def joint_groups(groups: Sequence[Sequence[int]] | None, n_joints: int) -> list[
     if np.unique(seen).size != seen.size:
         raise ValueError("groups must not share joints")
     return out
+
+
+def states_joint_angles(state_space: Any, states: np.ndarray) -> np.ndarray:
+    """``(N, J)`` joint angles (degrees) of ``(N, D)`` tracker states, shape checked."""
+    states = np.asarray(states, dtype=float)
+    if states.ndim != 2 or states.shape[1] != state_space.dim:
+        raise ValueError(f"states must be (N, {state_space.dim}), got shape {states.shape}")
+    if state_space.pose == "none":
+        return state_space.articulation_to_joint_angles(states)
+    return state_space.to_render(states)[0]
 
 
 class NaturalPosePrior:
@@ -136,14 +146,7 @@ class NaturalPosePrior:
 
     def _deviation(self, states: np.ndarray) -> np.ndarray:
         """Joint angles of ``states`` minus the mean, ``(N, J)``."""
-        states = np.asarray(states, dtype=float)
-        if states.ndim != 2 or states.shape[1] != self.state_space.dim:
-            raise ValueError(
-                f"states must be (N, {self.state_space.dim}), got shape {states.shape}"
-            )
-        theta, _ = self.state_space.to_render(states) if self.state_space.pose != "none" else (
-            self.state_space.articulation_to_joint_angles(states), None)  # fmt: skip
-        return theta - self.mean
+        return states_joint_angles(self.state_space, states) - self.mean
 
     def log_density(self, states: np.ndarray) -> np.ndarray:
         """``w log N(theta(x); mu, C)`` for every state, ``(N,)``."""

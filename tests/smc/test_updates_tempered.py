@@ -130,8 +130,15 @@ def test_a_move_that_omits_the_transition_density_fails_the_check(proposal):
     assert not (c.evidence_ok and c.means_ok), c
 
 
-def test_a_custom_correct_move_passes_the_check():
-    move = _prior_proposal_move(SHARP.prior)
+@pytest.mark.parametrize(
+    "move",
+    [
+        pytest.param(_prior_proposal_move(SHARP.prior), id="custom"),
+        pytest.param(smc.IndependentMetropolis(fraction=0.5, inflation=1.5), id="independent"),
+        pytest.param(smc.IndependentMetropolis(fraction=1.0, inflation=1.5), id="independent-all"),
+    ],
+)
+def test_a_correct_move_kernel_passes_the_check(move):
     c = compare_update_to_kalman(
         SHARP, "bootstrap", smc.TemperedUpdate(move=move), 0.5, n_particles=100, n_frames=6
     )
@@ -285,17 +292,6 @@ def _independent_without_correction(states, log_target, target, rng):
     proposed[:, dims] = target.cloud_mean + rng.standard_normal((n, dims.size)) @ chol.T
     accept = np.log(rng.random(n)) < target.log_density(proposed) - log_target
     return np.where(accept[:, None], proposed, states)
-
-
-@pytest.mark.parametrize("fraction", [0.5, 1.0])
-def test_independent_metropolis_matches_kalman(fraction):
-    move = smc.IndependentMetropolis(fraction=fraction, inflation=1.5)
-    c = compare_update_to_kalman(
-        SHARP, "bootstrap", smc.TemperedUpdate(move=move), 0.5, n_particles=100, n_frames=6
-    )
-    assert c.mean_stages > 2.0, c
-    assert c.evidence_ok, c
-    assert c.means_ok, c
 
 
 def test_independent_proposals_without_their_density_fail_the_check():
