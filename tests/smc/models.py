@@ -58,9 +58,20 @@ class Comparison:
     bias_z_max: float  # max over (t, d) of |mean error| / (its standard error)
     scaled_mse: float  # mean over seeds, t, d of error^2 / (P_kf / ESS)
     resample_fraction: float  # fraction of frames t >= 1 that resampled
+    mean_stages: float = 1.0  # the update's stages per frame (frames >= 1)
+
+    @property
+    def evidence_ok(self) -> bool:
+        """Mean of Zhat / Z within 3 standard errors of 1."""
+        return abs(self.evidence_ratio_mean - 1.0) < 3.0 * self.evidence_ratio_se
+
+    @property
+    def means_ok(self) -> bool:
+        """Every (frame, dim) mean error within 5 standard errors of 0."""
+        return self.bias_z_max < 5.0
 
 
-def kalman_statistics(
+def compare_to_kalman(
     model: Model,
     proposal: str,
     weighting: str,
@@ -70,9 +81,9 @@ def kalman_statistics(
     n_frames: int,
     seeds: range,
     update: object = None,
-) -> dict[str, float]:
-    """Run the filter once per seed; its errors against the exact answer, as the fields of
-    :class:`Comparison` plus ``mean_stages`` (the update's stages per frame, frames >= 1)."""
+) -> Comparison:
+    """Run the filter (with ``update``, default the importance update) once per seed and
+    summarise its errors against the exact answer."""
     z = model.observations[:n_frames]
     kf = smc.kalman_filter(model.initial, model.prior, model.likelihood, z)
     var = np.diagonal(kf.covs, axis1=1, axis2=2)
@@ -101,28 +112,11 @@ def kalman_statistics(
     r = np.asarray(ratios)
     e = np.asarray(errors)
     bias_z = np.abs(e.mean(axis=0)) / (e.std(axis=0, ddof=1) / np.sqrt(len(r)))
-    return {
-        "evidence_ratio_mean": float(r.mean()),
-        "evidence_ratio_se": float(r.std(ddof=1) / np.sqrt(len(r))),
-        "bias_z_max": float(bias_z.max()),
-        "scaled_mse": float(np.mean(scaled)),
-        "resample_fraction": float(np.mean(flags)) if n_frames > 1 else 0.0,
-        "mean_stages": float(np.mean(stages)) if n_frames > 1 else 1.0,
-    }
-
-
-def compare_to_kalman(
-    model: Model,
-    proposal: str,
-    weighting: str,
-    resampler: str,
-    ess_threshold: float,
-    n_particles: int,
-    n_frames: int,
-    seeds: range,
-) -> Comparison:
-    """Run the filter once per seed and summarise its errors against the exact answer."""
-    stats = kalman_statistics(model, proposal, weighting, resampler, ess_threshold,
-                              n_particles, n_frames, seeds)  # fmt: skip
-    stats.pop("mean_stages")
-    return Comparison(**stats)
+    return Comparison(
+        evidence_ratio_mean=float(r.mean()),
+        evidence_ratio_se=float(r.std(ddof=1) / np.sqrt(len(r))),
+        bias_z_max=float(bias_z.max()),
+        scaled_mse=float(np.mean(scaled)),
+        resample_fraction=float(np.mean(flags)) if n_frames > 1 else 0.0,
+        mean_stages=float(np.mean(stages)) if n_frames > 1 else 1.0,
+    )

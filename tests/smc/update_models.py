@@ -7,12 +7,10 @@ summarised against the exact Kalman answer.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 import smc
-from tests.smc.models import Comparison, Model, kalman_statistics
+from tests.smc.models import Comparison, Model, compare_to_kalman
 
 # ---------------------------------------------------------------------------- models
 GROUPS = [[0, 1], [2, 3]]
@@ -64,23 +62,6 @@ def block_model(scale: float = 1.0, coupled: bool = False, n_frames: int = 6) ->
 
 
 # ---------------------------------------------------------------------------- oracle
-@dataclass(frozen=True)
-class UpdateComparison(Comparison):
-    """:class:`Comparison` plus the update's mean stages per frame (frames >= 1)."""
-
-    mean_stages: float = 1.0
-
-    @property
-    def evidence_ok(self) -> bool:
-        """Mean of Zhat / Z within 3 standard errors of 1."""
-        return abs(self.evidence_ratio_mean - 1.0) < 3.0 * self.evidence_ratio_se
-
-    @property
-    def means_ok(self) -> bool:
-        """Every (frame, dim) mean error within 5 standard errors of 0."""
-        return self.bias_z_max < 5.0
-
-
 def compare_update_to_kalman(
     model: Model,
     proposal: str,
@@ -91,9 +72,9 @@ def compare_update_to_kalman(
     seeds: range = range(50),
     resampler: str = "systematic",
     weighting: str = "standard",
-) -> UpdateComparison:
+) -> Comparison:
     """Run the filter with ``update`` once per seed and summarise it against Kalman."""
-    return UpdateComparison(**kalman_statistics(
+    return compare_to_kalman(
         model, proposal, weighting, resampler, ess_threshold, n_particles, n_frames, seeds,
         update=update,
-    ))  # fmt: skip
+    )
