@@ -18,9 +18,18 @@ from hand.model.kinematics import ArticulatedModel
 from hand.model.spec import ArticulatedSpec, load_spec
 from hand.motion.natural_motion import NaturalMotionModel
 
-__all__ = ["build_object", "load_motion_model"]
+__all__ = ["build_object", "hand_spec", "load_motion_model"]
 
 _MOTION: dict[str, NaturalMotionModel] = {}
+
+
+def hand_spec(obj: ObjectConfig, handedness: str) -> ArticulatedSpec:
+    """The cardboard hand ``obj`` describes (length, breadth, distal ratio: the table's
+    when unset), as a ``handedness`` hand."""
+    return cardboard_hand(
+        obj.hand_length, obj.hand_breadth, handedness=handedness,
+        distal_ratio=obj.distal_ratio or 1.0,
+    )  # fmt: skip
 
 
 def build_object(obj: ObjectConfig) -> tuple[ArticulatedSpec, ArticulatedModel, float]:
@@ -37,10 +46,7 @@ def build_object(obj: ObjectConfig) -> tuple[ArticulatedSpec, ArticulatedModel, 
     """
     if obj.kind == "hand":
         side = "right" if obj.handedness == "auto" else obj.handedness
-        spec = cardboard_hand(
-            obj.hand_length, obj.hand_breadth, handedness=side,
-            distal_ratio=obj.distal_ratio or 1.0,
-        )
+        spec = hand_spec(obj, side)
         return spec, ArticulatedModel(spec), float(obj.hand_length)
     spec = load_spec(resolve_package_path(str(obj.path)))
     model = ArticulatedModel(spec)

@@ -29,7 +29,7 @@ import numpy as np
 
 from experiments.config import MethodConfig, SequenceConfig
 from experiments.errors import SequenceError
-from hand.model.cardboard import cardboard_hand
+from experiments.objects import hand_spec
 from hand.model.detector import MISSING_DETECTOR, MediaPipeHands, detector_available
 from hand.model.keypoints import KEYPOINT_NAMES, keypoint_columns, model_keypoints
 from hand.model.kinematics import ArticulatedModel
@@ -301,10 +301,7 @@ def search_start(
         object_config.handedness,)  # fmt: skip
     best: SearchStart | None = None
     for side in sides:
-        spec = cardboard_hand(object_config.hand_length, object_config.hand_breadth,
-                              handedness=side,
-                              distal_ratio=object_config.distal_ratio or 1.0)  # fmt: skip
-        model = ArticulatedModel(spec)
+        model = ArticulatedModel(hand_spec(object_config, side))
         space = StateSpace.joint_space(model.joint_names, pose="similarity")
         # the size from object.hand_length, not the blob's area (a skin-coloured background
         # or the forearm inflate it), and broad spreads: the likelihood sorts the draws

@@ -37,7 +37,7 @@ import numpy as np
 from experiments.config import ExperimentConfig, SequenceConfig
 from experiments.errors import SequenceError
 from experiments.loading import resolve_package_path
-from experiments.objects import build_object, load_motion_model
+from experiments.objects import build_object, hand_spec, load_motion_model
 from experiments.real_frames import (
     IMAGE_SUFFIXES,
     KEYPOINTS_FILE,
@@ -51,7 +51,7 @@ from experiments.real_frames import (
     search_start,
 )
 from experiments.rendering import render_sequence
-from hand.model.cardboard import HAND_POSES, cardboard_hand
+from hand.model.cardboard import HAND_POSES
 from hand.model.kinematics import ArticulatedModel
 from hand.model.observation import ObservationPipeline
 from hand.motion.synthetic import generate_natural_motion
@@ -646,11 +646,7 @@ def _frames_sequence(config: ExperimentConfig, model: Any) -> FrameSequence:
         ])  # fmt: skip
         rng = np.random.default_rng(np.random.SeedSequence([seq.seed, 0x5EA2C4]))
         found = search_start(first_obs, config.object, bases, rng)
-        model = ArticulatedModel(
-            cardboard_hand(config.object.hand_length, config.object.hand_breadth,
-                           handedness=found.handedness,
-                           distal_ratio=config.object.distal_ratio or 1.0)  # fmt: skip
-        )
+        model = ArticulatedModel(hand_spec(config.object, found.handedness))
         init_angles, init_pose = found.angles, found.pose
         notes.append(
             f"start found by search in the first frame: {found.handedness} hand at "

@@ -18,11 +18,9 @@ Examples
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import numpy as np
 
+from hand._checks import positive_number
 from hand.model.joints import FINGERS, JOINT_LIMITS, JOINT_NAMES, joint_index
 from hand.model.spec import ArticulatedSpec, JointSpec, LinkSpec, register_spec
 
@@ -64,14 +62,6 @@ _TAPER = 0.935  # width ratio tip / base of each phalanx
 # and the thumb's proximal / distal rest bends back towards the fingers.
 _SPLAY = {"thumb": 30.0, "index": 4.0, "middle": 0.0, "ring": -4.0, "little": -9.0}
 _THUMB_BENDS = (-6.0, -4.0)
-
-
-def _positive(value: object) -> bool:
-    """A finite real number > 0 (numpy scalars included, booleans not)."""
-    return (
-        isinstance(value, numbers.Real) and not isinstance(value, bool)
-        and math.isfinite(value) and value > 0
-    )  # fmt: skip
 
 
 def cardboard_hand(
@@ -121,8 +111,7 @@ def cardboard_hand(
         raise ValueError(f"hand_breadth must be a positive number of pixels, got {hand_breadth}")
     if handedness not in ("right", "left"):
         raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
-    if not _positive(distal_ratio):
-        raise ValueError(f"distal_ratio must be a positive number, got {distal_ratio!r}")
+    distal_ratio = positive_number(distal_ratio, "distal_ratio")
     # The model's lateral axis v points to the image left; the radial (thumb) side of a right
     # hand seen palm-on is the image right, i.e. -v.
     r = -1.0 if handedness == "right" else 1.0

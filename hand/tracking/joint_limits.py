@@ -43,8 +43,6 @@ class JointLimits:
     groups
         Ordered groups of joint indices for :meth:`log_density_parts`: a violated joint makes
         its group's column ``-inf`` (default: one part).
-    tolerance_deg
-        Slack beyond the limits (degrees) before a state is refused.
 
     Examples
     --------
@@ -64,7 +62,6 @@ class JointLimits:
         lower: np.ndarray,
         upper: np.ndarray,
         groups: Sequence[Sequence[int]] | None = None,
-        tolerance_deg: float = 0.0,
     ) -> None:
         n_joints = state_space.n_joints
         lo, hi = (np.asarray(v, dtype=float).reshape(-1) for v in (lower, upper))
@@ -74,11 +71,8 @@ class JointLimits:
             )
         if np.isnan(lo).any() or np.isnan(hi).any() or np.any(lo > hi):
             raise ValueError("lower and upper must be numbers with lower <= upper")
-        if not (np.isfinite(tolerance_deg) and tolerance_deg >= 0):
-            raise ValueError(f"tolerance_deg must be a finite number >= 0, got {tolerance_deg}")
         self.state_space = state_space
-        self.lower = lo - tolerance_deg
-        self.upper = hi + tolerance_deg
+        self.lower, self.upper = lo, hi
         self.groups = joint_groups(groups, n_joints)
 
     @property

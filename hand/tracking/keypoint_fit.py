@@ -33,11 +33,11 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
+from hand._checks import is_positive_number, positive_number
 from hand.model.cardboard import (
     BREADTH_RATIO,
     DEFAULT_HAND_LENGTH,
     HAND_POSES,
-    _positive,
     cardboard_hand,
 )
 from hand.model.joints import JOINT_NAMES
@@ -183,7 +183,7 @@ def fit_to_keypoints(
     if not breadth_ratios:
         raise ValueError("breadth_ratios must name at least one HB/HL ratio")
     distal_ratios = tuple(distal_ratios)
-    if not distal_ratios or not all(_positive(r) for r in distal_ratios):
+    if not distal_ratios or not all(is_positive_number(r) for r in distal_ratios):
         raise ValueError(
             f"distal_ratios must name at least one positive ratio, got {distal_ratios!r}"
         )
@@ -278,9 +278,7 @@ def _anchor_rows(
         )
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(sigmas)) and np.all(sigmas > 0)):
         raise ValueError("anchor: the mean must be finite and the sigmas positive")
-    if not (isinstance(sigma_px, int | float) and np.isfinite(sigma_px) and sigma_px > 0):
-        raise ValueError(f"sigma_px must be a positive number, got {sigma_px!r}")
-    return mean, float(sigma_px) / sigmas
+    return mean, positive_number(sigma_px, "sigma_px") / sigmas
 
 
 def _stacked_residuals(
@@ -481,8 +479,7 @@ def fit_covariance(
     ndarray (len(x), len(x))
         Symmetric positive definite (the pulls make it so).
     """
-    if not (isinstance(sigma_px, int | float) and np.isfinite(sigma_px) and sigma_px > 0):
-        raise ValueError(f"sigma_px must be a positive number, got {sigma_px!r}")
+    sigma_px = positive_number(sigma_px, "sigma_px")
     kp = _check_keypoints(keypoints)
     given = np.isfinite(kp).all(axis=1)
     rest = np.zeros(model.n_joints) if rest_angles is None else np.asarray(rest_angles, float)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from hand._checks import positive_number
 from hand.model.keypoints import KEYPOINT_NAMES, model_keypoints
 from hand.tracking.keypoint_fit import fit_covariance, fit_state_to_keypoints
 from hand.tracking.state_space import SCALED_POSES, StateSpace
@@ -160,14 +161,9 @@ class KeypointImportance:
                 "KeypointImportance needs a state space with pose='similarity' or "
                 f"'weak_perspective', got {state_space.pose!r}"
             )
-        if not (isinstance(max_rms_px, int | float) and max_rms_px > 0):
-            raise ValueError(f"max_rms_px must be a positive number, got {max_rms_px!r}")
-        if laplace_sigma_px is not None and not (
-            isinstance(laplace_sigma_px, int | float) and laplace_sigma_px > 0
-        ):
-            raise ValueError(
-                f"laplace_sigma_px must be a positive number, got {laplace_sigma_px!r}"
-            )
+        positive_number(max_rms_px, "max_rms_px")
+        if laplace_sigma_px is not None:
+            positive_number(laplace_sigma_px, "laplace_sigma_px")
         self.sd = state_space.state_sigmas(
             sigma_deg, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         )
@@ -202,11 +198,8 @@ class KeypointImportance:
         ``anchored`` importance function uses it)."""
         if not self.anchored or particles is None:
             return
-        states = np.asarray(particles.states, dtype=float)
-        w = np.exp(particles.log_weights - np.max(particles.log_weights))
-        w /= w.sum()
-        mean = w @ states
-        spread = np.sqrt(w @ (states - mean) ** 2 + self.sd**2)
+        mean = particles.mean
+        spread = np.sqrt(np.diag(particles.cov) + self.sd**2)
         # joint space: the fit vector is the state, column for column (spreads included)
         self._anchor = (self._vector(mean), spread)
 

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from hand._checks import positive_number
+
 __all__ = ["StateSpace", "POSE_LABELS", "SCALED_POSES"]
 
 #: Column names of each global-pose layout (the ``pose`` argument of :class:`StateSpace`).
@@ -256,8 +258,7 @@ class StateSpace:
             "sigma_tilt_rad": sigma_tilt_rad,
         }
         for name, value in given.items():
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
+            positive_number(value, name)
         translation = [sigma_translation_px] * 2
         similarity = translation + [sigma_rotation_rad, sigma_log_scale]
         pose = {"none": [], "translation": translation, "similarity": similarity,

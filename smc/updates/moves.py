@@ -10,6 +10,7 @@ the cloud (Chopin 2002).
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from typing import Any
 
@@ -245,7 +246,7 @@ class IndependentMetropolis:
 
     def __init__(self, fraction: float = 0.5, inflation: float = 1.5) -> None:
         for name, value, low in (("fraction", fraction, 0.0), ("inflation", inflation, 0.0)):
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise TypeError(f"{name} must be a number, got {value!r}")
             if not (np.isfinite(value) and value > low):
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")

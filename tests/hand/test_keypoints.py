@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
+import smc
 from hand import (
     FINGERS,
     KEYPOINT_NAMES,
@@ -325,11 +326,9 @@ def test_anchored_importance_follows_the_recentred_set():
     imp = KeypointImportance(model, space, start, anchored=True, laplace_sigma_px=3.0)
     obs = Observation(np.zeros((8, 8), bool), np.zeros((8, 8), bool), (8, 8), keypoints=kp)
 
-    class Set:  # a weighted set: every particle at the belief
-        states = np.repeat(start[None] + np.r_[5.0, 0, 0, 0, np.zeros(20)], 4, axis=0)
-        log_weights = np.zeros(4)
-
-    imp.recenter(Set())
+    # a weighted set: every particle at the belief
+    belief = np.repeat(start[None] + np.r_[5.0, 0, 0, 0, np.zeros(20)], 4, axis=0)
+    imp.recenter(smc.ParticleSet(belief, np.zeros(4)))
     shifted = imp.fitted_state(obs)
     free = KeypointImportance(model, space, start, laplace_sigma_px=3.0).fitted_state(obs)
     # the belief 5 px to the right pulls the fit's translation that way, against the points
