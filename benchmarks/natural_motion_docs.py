@@ -269,6 +269,14 @@ HANDSMC_SHARED_DATA=/path/to/real_glove \\
 The shipped model (`hand/data/{"natural_motion_model.json"}`) was built with the settings
 `{ {k: DEFAULT_SETTINGS[k] for k in ("rate_hz", "variance", "n_bases", "basis_method", "graph")} }`
 and is reproduced exactly by `hand.motion.natural_motion.rebuild_default`.
+
+A second shipped model, `hand/data/natural_motion_model_k12.json`
+(`NaturalMotionModel.shipped("k12")`; `motion_model: {{name: k12}}` in a config), keeps 12
+axes (99.3 % of the variance) of the same PCA, with the same settings otherwise
+(`rebuild_default(None, 'model.json', name='k12')` reproduces it). The test subjects'
+wire-harness hands lie a median 7.5-10.1 degrees RMS off the 8-D subspace and 1.3-1.9 off
+the 12-D one; the recommended tracker works in it ([results](results.md)), the paper's
+methods in the default.
 """
     path.write_text(text)
     return path

@@ -132,17 +132,32 @@ class ObjectConfig(StrictModel):
 
 
 class MotionModelConfig(StrictModel):
-    """The natural-motion (configuration-space) model: the shipped one or a saved file."""
+    """The natural-motion (configuration-space) model: a shipped one or a saved file."""
 
     source: Literal["shipped", "file"] = "shipped"
+    name: str = Field(
+        "default",
+        description="which shipped model: 'default' (k = 8, 95 % of the variance) or 'k12' "
+        "(12 components, 99.3 %); source 'shipped' only",
+    )
     path: str | None = None
 
     _abs_path = field_validator("path")(_resolve_path)
 
     @model_validator(mode="after")
     def _need_path(self) -> MotionModelConfig:
+        from hand.motion.natural_motion import SHIPPED_MODELS
+
         if self.source == "file" and self.path is None:
             raise ValueError("motion_model.path is required when motion_model.source is 'file'")
+        if self.source == "file" and self.name != "default":
+            raise ValueError(
+                "motion_model.name names a shipped model; with source 'file' give path only"
+            )
+        if self.name not in SHIPPED_MODELS:
+            raise ValueError(
+                f"motion_model.name must be one of {sorted(SHIPPED_MODELS)}, got {self.name!r}"
+            )
         return self
 
 
@@ -341,6 +356,11 @@ class MethodConfig(StrictModel):
     )
     smoother: SmootherConfig | None = Field(
         None, description="also write smoothed estimates (off when absent); see SmootherConfig"
+    )
+    motion_model: MotionModelConfig | None = Field(
+        None,
+        description="this method's own natural-motion model (its configuration space and "
+        "natural prior); default: the experiment's motion_model",
     )
 
     @field_validator("state_space", mode="before")

@@ -450,22 +450,49 @@ def dump_config(config: ExperimentConfig) -> str:
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False, allow_unicode=True)
 
 
+#: Settings added after configs were first hashed, with the value that keeps the old
+#: behaviour: ``(section, key) -> value``. A top-level section by its name, a method's own
+#: fields as ``"method"``, a plug-in's parameter as ``"role.name"``.
+LATER_DEFAULTS: dict[tuple[str, str], Any] = {
+    ("motion_model", "name"): "default",
+    ("method", "smoother"): None,
+    ("method", "motion_model"): None,
+    ("update.tempered", "chain_length"): None,
+}
+
+
+def _drop_later(section: str, values: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in values.items() if LATER_DEFAULTS.get((section, k), ...) != v}
+
+
+def _without_later_defaults(method: Any) -> Any:
+    """A method's dump without the :data:`LATER_DEFAULTS` that are at their old value."""
+    if not isinstance(method, dict):
+        return method
+    out = _drop_later("method", method)
+    for role in ("initial", "prior", "proposal", "likelihood", "resampler", "update"):
+        spec = out.get(role)
+        if not (isinstance(spec, dict) and isinstance(spec.get("params"), dict)):
+            continue
+        out[role] = {**spec, "params": _drop_later(f"{role}.{spec.get('name')}", spec["params"])}
+    return out
+
+
 def config_hash(config: ExperimentConfig | Mapping[str, Any], length: int = 16) -> str:
     """A stable hash of everything that determines results.
 
     ``name``, ``description``, ``output`` and ``grid`` are left out: they change where and how
-    results are shown, not what they are. A method's ``smoother`` is left out when it is
-    off (``null``), so configs written before the option existed keep their hash.
+    results are shown, not what they are. Settings added after configs were first hashed
+    (:data:`LATER_DEFAULTS`) are left out while they have the value that reproduces the old
+    behaviour, so configs written before them keep their hash (and sweeps stay resumable).
     """
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else dict(config)
     for k in ("name", "description", "output", "grid"):
         data.pop(k, None)
+    for k, v in data.items():
+        if k != "methods" and isinstance(v, dict):
+            data[k] = _drop_later(k, v)
     if isinstance(data.get("methods"), list):
-        data["methods"] = [
-            {k: v for k, v in m.items() if not (k == "smoother" and v is None)}
-            if isinstance(m, dict)
-            else m
-            for m in data["methods"]
-        ]
+        data["methods"] = [_without_later_defaults(m) for m in data["methods"]]
     blob = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:length]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from experiments.config import ExperimentConfig, ObjectConfig
+from experiments.config import ExperimentConfig, MotionModelConfig, ObjectConfig
 from experiments.errors import SequenceError
 from experiments.loading import resolve_package_path
 from hand.model.cardboard import cardboard_hand
@@ -59,13 +59,14 @@ def build_object(obj: ObjectConfig) -> tuple[ArticulatedSpec, ArticulatedModel, 
     return spec, model, float(np.linalg.norm(tips, axis=1).max())
 
 
-def load_motion_model(config: ExperimentConfig) -> NaturalMotionModel:
-    """The natural-motion model of ``config`` (the shipped one or a file), cached per process."""
-    mm = config.motion_model
-    key = mm.source + ":" + str(mm.path)
+def load_motion_model(config: ExperimentConfig | MotionModelConfig) -> NaturalMotionModel:
+    """The natural-motion model of ``config`` (an experiment's ``motion_model``, or a
+    ``motion_model`` section itself: a shipped model or a file), cached per process."""
+    mm = config if isinstance(config, MotionModelConfig) else config.motion_model
+    key = f"{mm.source}:{mm.name}:{mm.path}"
     if key not in _MOTION:
         if mm.source == "shipped":
-            _MOTION[key] = NaturalMotionModel.default()
+            _MOTION[key] = NaturalMotionModel.shipped(mm.name)
         else:
             _MOTION[key] = NaturalMotionModel.load(resolve_package_path(str(mm.path)))
     return _MOTION[key]

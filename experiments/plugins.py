@@ -443,12 +443,15 @@ def _tempered_update(
     scale: float | None = None,
     independent_fraction: float = 0.0,
     independent_inflation: float = 1.5,
+    chain_length: int | None = None,
 ) -> Any:
     """Adaptive likelihood tempering with random-walk Metropolis moves inside a frame.
 
     ``independent_fraction > 0`` mixes in independent proposals from a Gaussian fitted to
     the cloud (``smc.IndependentMetropolis``, Chopin 2002): that share of the particles
     proposes from it at each move, spread ``independent_inflation`` times the cloud's.
+    ``chain_length`` makes each stage waste-free (Dau & Chopin 2022): ``N / chain_length``
+    chains of ``chain_length - 1`` moves, every state kept (``n_moves`` then unused).
     """
 
     move = None
@@ -458,7 +461,9 @@ def _tempered_update(
         raise ValueError(f"independent_inflation must be positive, got {independent_inflation}")
     if independent_fraction:
         move = smc.IndependentMetropolis(independent_fraction, independent_inflation)
-    return smc.TemperedUpdate(target_ess, criterion, n_moves, max_stages, scale, move)
+    return smc.TemperedUpdate(
+        target_ess, criterion, n_moves, max_stages, scale, move, chain_length=chain_length
+    )
 
 
 def _bootstrap() -> Any:

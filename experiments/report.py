@@ -480,13 +480,29 @@ def _sweep_rows(specs: Sequence[Any], records: Sequence[RunOutcome]) -> list[dic
     return rows
 
 
+#: Grid axes a sweep's table aggregates over (or shows in their own columns) rather than
+#: naming in the row label.
+_AGGREGATED_AXES = ("sequence.path", "seed", "method", "n_particles")
+
+
+def _group_label(row: dict[str, Any]) -> str:
+    """``method (N=..., axis=value, ...)``: one row per method, N and other grid axis value
+    (a file's value by its name), so runs that differ only in such an axis stay apart."""
+    extra = [
+        f"{k[5:]}={Path(str(v)).name if k.endswith('path') else v}"
+        for k, v in row.items()
+        if k.startswith("grid.") and k[5:] not in _AGGREGATED_AXES
+    ]
+    return f"{row['method']} (" + ", ".join([f"N={row['n_particles']}", *extra]) + ")"
+
+
 def write_sweep_report(
     out_dir: Path, specs: Sequence[Any], records: Sequence[RunOutcome], config: Any
 ) -> dict[str, Any]:
     """Write ``results.csv``, ``summary.json`` and ``report.md`` of a sweep folder.
 
-    The table aggregates over seeds (and sequences) per method and N; failed runs are listed
-    with their errors.
+    The table aggregates over seeds (and sequences) per method, N and value of every other
+    grid axis; failed runs are listed with their errors.
     """
     rows = _sweep_rows(specs, records)
     cols: list[str] = []
@@ -501,7 +517,7 @@ def write_sweep_report(
 
     groups: dict[str, list[RunOutcome]] = defaultdict(list)
     for row, r in zip(rows, records, strict=True):
-        groups[f"{row['method']} (N={row['n_particles']})"].append(r)
+        groups[_group_label(row)].append(r)
     summaries = {}
     for label, rs in groups.items():
         summaries[label] = method_summaries([r.replace(method=label) for r in rs])[label]

@@ -122,7 +122,8 @@ def build_filter(
     """
     reg = registry or default_registry()
     sequence = scene.sequence
-    motion = scene.motion_model if method.state_space == "configuration" else None
+    load = _loader(scene, method)
+    motion = load() if method.state_space == "configuration" else None
     space = build_state_space(method, scene.joint_names, motion)
     init = space.from_render(sequence.initial_angles[None], sequence.initial_pose[None])[0]
     values: dict[str, Any] = {
@@ -136,7 +137,7 @@ def build_filter(
     }
     if motion is not None:
         values["motion_model"] = motion
-    ctx = _LazyContext(values, {} if motion is not None else {"motion_model": _loader(scene)})
+    ctx = _LazyContext(values, {} if motion is not None else {"motion_model": load})
     plugins = {
         role: reg.build(role, getattr(method, role).name, getattr(method, role).params, ctx)
         for role in ("initial", "prior", "proposal", "likelihood", "resampler", "update")
@@ -156,8 +157,12 @@ def build_filter(
     return pf, space, plugins
 
 
-def _loader(scene: Scene) -> Callable[[], Any]:
-    """The scene's motion model, loaded when a plug-in asks for it."""
+def _loader(scene: Scene, method: MethodConfig) -> Callable[[], Any]:
+    """The method's natural-motion model (its own ``motion_model``, else the scene's), loaded
+    when it is first asked for."""
+    if method.motion_model is not None:
+        own = method.motion_model
+        return lambda: load_motion_model(own)
     return lambda: scene.motion_model
 
 

@@ -254,8 +254,9 @@ def execute_run(spec: RunSpec, progress: bool = False, queue: Any = None) -> Run
     try:
         cfg = config_from_dict(spec.config, f"run {spec.key}")
         with single_blas_thread():
-            label = spec.label() if progress else None
-            result = runner.run_single(cfg, progress=label, on_frame=on_frame)
+            # not ``label``: on_frame's closure reads that name when the run reports
+            bar_label = spec.label() if progress else None
+            result = runner.run_single(cfg, progress=bar_label, on_frame=on_frame)
     except Exception as exc:  # recorded, the sweep goes on
         return RunFailure(
             method=spec.method,

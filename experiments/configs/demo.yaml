@@ -1,7 +1,7 @@
 # `handsmc demo`: the paper's comparison (experiments/configs/paper_comparison.yaml) and the
 # recommended tracker (experiments/configs/robust_tracking.yaml) on one shipped test-subject
-# recording (300 frames, 10 s at 30 Hz) with the shipped configuration-space model, sized to
-# finish in a few minutes on 2 cores.
+# recording (300 frames, 10 s at 30 Hz) with the shipped configuration-space model (the
+# recommended tracker: the shipped 12-D one), sized to finish in a few minutes on 2 cores.
 name: demo
 description: >
   The paper's comparison and the recommended tracker (tempered SMC with the natural-motion
@@ -82,6 +82,7 @@ methods:
     ess_threshold: 0.5
   - name: recommended
     state_space: config
+    motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}

@@ -86,9 +86,12 @@ methods:
     n_particles: 100
     ess_threshold: 0.5
   # ---- the recommended tracker: the best measured at <= 3000 likelihood evaluations per
-  # frame in docs/results.md (the settings of tempered_kd, which was best in the first run)
+  # frame in docs/results.md (the settings of tempered_kd, which was best in the first run),
+  # in the 12-D configuration space of the shipped k12 model: the test subjects' harness
+  # hands lie 7.5-10.1 degrees RMS off the 8-D space and 1.3-1.9 off the 12-D one.
   - name: recommended
     state_space: configuration
+    motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}

@@ -42,6 +42,8 @@ __all__ = [
     "FORMAT_VERSION",
     "SIGNIFICANT_DIGITS",
     "DEFAULT_MODEL_FILE",
+    "K12_MODEL_FILE",
+    "SHIPPED_MODELS",
     "DEFAULT_SETTINGS",
     "GraphKind",
     "fit_pca",
@@ -77,6 +79,27 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "n_init": 8,
     "seed": 20010707,
 }
+
+#: File of the shipped 12-component model (:data:`SHIPPED_MODELS` ``"k12"``).
+K12_MODEL_FILE = "natural_motion_model_k12.json"
+
+#: The shipped models by name: ``(file in hand/data, settings)``. ``"default"`` keeps 95 %
+#: of the training variance (k = 8, the paper's "about 7-D"): the paper's methods use it.
+#: ``"k12"`` keeps 12 components (99.3 %), the same data and settings otherwise: the test
+#: subjects' hands lie a median 1.3-1.9 degrees RMS off it on the wire-harness recordings,
+#: against 7.5-10.1 off the 8-D space, which cannot represent them (docs/results.md).
+SHIPPED_MODELS: dict[str, tuple[str, dict[str, Any]]] = {
+    "default": (DEFAULT_MODEL_FILE, DEFAULT_SETTINGS),
+    "k12": (K12_MODEL_FILE, {**DEFAULT_SETTINGS, "n_components": 12}),
+}
+
+
+def shipped_entry(name: str) -> tuple[str, dict[str, Any]]:
+    """``(file, settings)`` of the shipped model ``name``; a clear error for another name."""
+    if name not in SHIPPED_MODELS:
+        known = sorted(SHIPPED_MODELS)
+        raise ValueError(f"no shipped natural-motion model named {name!r}; choose one of {known}")
+    return SHIPPED_MODELS[name]
 
 
 def _round(a: np.ndarray) -> np.ndarray:
@@ -404,8 +427,20 @@ class NaturalMotionModel:
     @classmethod
     def default(cls) -> NaturalMotionModel:
         """The shipped model, learned from the training subjects (see hand/data/README.md)."""
-        res = importlib.resources.files("hand") / "data" / DEFAULT_MODEL_FILE
-        return cls.from_dict(json.loads(res.read_text()), source=f"hand/data/{DEFAULT_MODEL_FILE}")
+        return cls.shipped("default")
+
+    @classmethod
+    def shipped(cls, name: str = "default") -> NaturalMotionModel:
+        """A shipped model by name (:data:`SHIPPED_MODELS`: ``"default"``, ``"k12"``).
+
+        Examples
+        --------
+        >>> NaturalMotionModel.shipped("k12").n_components
+        12
+        """
+        file = shipped_entry(name)[0]
+        res = importlib.resources.files("hand") / "data" / file
+        return cls.from_dict(json.loads(res.read_text()), source=f"hand/data/{file}")
 
     @classmethod
     def fit(
@@ -526,9 +561,9 @@ def learn(
 
 
 def rebuild_default(
-    shared_dir: str | Path | None, out_path: str | Path | None = None
+    shared_dir: str | Path | None, out_path: str | Path | None = None, name: str = "default"
 ) -> NaturalMotionModel:
-    """Re-learn the shipped model from the shared recordings; reproduces its file exactly.
+    """Re-learn a shipped model from the shared recordings; reproduces its file exactly.
 
     Parameters
     ----------
@@ -537,13 +572,15 @@ def rebuild_default(
         reads the environment variable ``HANDSMC_SHARED_DATA``.
     out_path
         Where to write the model (``None``: do not write).
+    name
+        Which shipped model (:data:`SHIPPED_MODELS`).
 
     Returns
     -------
     NaturalMotionModel
-        Equal to :meth:`NaturalMotionModel.default` when the data are unchanged.
+        Equal to :meth:`NaturalMotionModel.shipped` ``(name)`` when the data are unchanged.
     """
-    s = DEFAULT_SETTINGS
+    s = shipped_entry(name)[1]
     trajectories, report = load_r2g(
         shared_dir, tuple(s["subjects"]), rate_hz=s["rate_hz"], limits=s["limits"]
     )
@@ -558,6 +595,7 @@ def rebuild_default(
     model = learn(
         trajectories,
         rng=np.random.default_rng(s["seed"]),
+        n_components=s.get("n_components"),
         variance=s["variance"],
         n_bases=s["n_bases"],
         basis_method=s["basis_method"],

@@ -40,6 +40,7 @@ class Settings:
     max_stages: int
     scale: float | None
     move: MoveKernel
+    chain_length: int | None = None
 
 
 class Cloud:
@@ -73,6 +74,16 @@ class Cloud:
         self.log_b = self.log_b[idx]
         self.fixed = self.fixed[idx]
         self.tempered = self.tempered[idx]
+
+    def snapshot(self) -> tuple[Any, ...]:
+        """The per-particle arrays as they are now (the moves replace them, never mutate)."""
+        return (self.x, self.parents, self.ancestors, self.log_b, self.fixed, self.tempered)
+
+    def stack(self, snapshots: list[tuple[Any, ...]]) -> None:
+        """Become the rows of ``snapshots`` one after another (a waste-free stage's chains)."""
+        cols = list(zip(*snapshots, strict=True))
+        joined = [None if c[0] is None else np.concatenate(c) for c in cols]
+        self.x, self.parents, self.ancestors, self.log_b, self.fixed, self.tempered = joined
 
 
 def _criterion(
@@ -175,6 +186,9 @@ def temper(
     At each stage: pick the increment by a bracketing search on the criterion, reweight, add the
     stage's log normaliser to the evidence; unless the exponent reached 1, resample and apply
     ``n_moves`` moves on ``dims`` invariant for ``b * exp(fixed) * exp(beta * tempered)``.
+    With ``settings.chain_length`` (waste-free SMC, Dau & Chopin 2022) it resamples
+    ``N / chain_length`` particles instead, runs each as a chain of ``chain_length - 1``
+    moves and keeps every state of every chain: ``N`` particles again.
 
     Returns
     -------
@@ -211,10 +225,16 @@ def temper(
         if beta >= 1.0:
             return increment, betas
         mean, cov = weighted_mean_and_covariance(cloud.x[:, dims], cloud.log_w)
-        cloud.take(ctx.resample(cloud.log_w))
+        chain = settings.chain_length
+        if chain is None:
+            cloud.take(ctx.resample(cloud.log_w))
+            steps, kept = settings.n_moves, None
+        else:
+            cloud.take(chain_starts(ctx, cloud.log_w, chain))
+            steps, kept = chain - 1, [cloud.snapshot()]
         cloud.log_w = np.full(n, -math.log(n))
         total = 0.0
-        for _ in range(settings.n_moves):
+        for _ in range(steps):
             target = MoveTarget(
                 beta=beta,
                 dims=dims,
@@ -228,6 +248,27 @@ def temper(
             rate = _move(ctx, cloud, target, evaluate, settings)
             if adaptive:
                 scale = min(max(scale * math.exp(rate - TARGET_ACCEPTANCE), 1e-3), 1e2)
+            if kept is not None:
+                kept.append(cloud.snapshot())
+        if kept is not None:
+            cloud.stack(kept)
+
+
+def chain_starts(ctx: FrameContext, log_w: np.ndarray, chain_length: int) -> np.ndarray:
+    """``N / chain_length`` starting rows of a waste-free stage, drawn from ``exp(log_w)``.
+
+    The filter's resampler draws ``N`` rows and a uniformly random subset of them is kept:
+    each row's expected count is then ``N w_i / chain_length`` for any unbiased resampler.
+    """
+    n = log_w.shape[0]
+    if n % chain_length:
+        raise ValueError(
+            f"chain_length ({chain_length}) must divide the number of particles ({n}): a "
+            "waste-free stage keeps N / chain_length chains of chain_length states"
+        )
+    idx = ctx.resample(log_w)
+    keep = np.sort(ctx.rng.choice(n, size=n // chain_length, replace=False))
+    return idx[keep]
 
 
 def as_settings(update: Any) -> Settings:
@@ -239,4 +280,5 @@ def as_settings(update: Any) -> Settings:
         max_stages=update.max_stages,
         scale=update.scale,
         move=update.move,
+        chain_length=getattr(update, "chain_length", None),
     )

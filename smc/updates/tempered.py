@@ -62,6 +62,16 @@ class TemperedUpdate:
     move : callable, optional
         Custom MCMC kernel ``move(states, log_target, target, rng) -> states`` (see
         :mod:`smc.updates.moves`); default :func:`~smc.updates.moves.random_walk_metropolis`.
+    chain_length : int or None, optional
+        Waste-free SMC (Dau & Chopin 2022): at each intermediate stage resample only
+        ``N / chain_length`` particles, run each as an MCMC chain of ``chain_length - 1``
+        moves and keep *every* state of every chain as a particle (``N`` again, equally
+        weighted; ``n_moves`` is then unused). The same cost per stage as
+        ``n_moves = chain_length - 1`` over ``N / chain_length`` particles, instead of the
+        standard update's ``n_moves * N``; the chains' intermediate states are not thrown
+        away. Consistent (means and evidence converge as ``N`` grows), though unlike the
+        standard update the evidence is not unbiased for fixed ``N``. ``chain_length`` must
+        divide ``N``. ``None`` (default): the standard resample-move stage.
 
     Notes
     -----
@@ -98,7 +108,14 @@ class TemperedUpdate:
         max_stages: int = 100,
         scale: float | None = None,
         move: MoveKernel | None = None,
+        chain_length: int | None = None,
     ) -> None:
+        if chain_length is not None:
+            wrong = f"chain_length must be an integer >= 2 or None, got {chain_length!r}"
+            if isinstance(chain_length, bool) or not isinstance(chain_length, numbers.Integral):
+                raise TypeError(wrong)
+            if chain_length < 2:
+                raise ValueError(wrong)
         if isinstance(target_ess, bool) or not isinstance(target_ess, numbers.Real):
             raise TypeError(f"target_ess must be a number in (0, 1), got {target_ess!r}")
         if not 0.0 < float(target_ess) < 1.0:
@@ -125,6 +142,13 @@ class TemperedUpdate:
         self.max_stages = positive_int(max_stages, "max_stages")
         self.scale = None if scale is None else float(scale)
         self.move: MoveKernel = random_walk_metropolis if move is None else move
+        self.chain_length = None if chain_length is None else int(chain_length)
+
+    @property
+    def moves_per_stage(self) -> int:
+        """MCMC moves each particle position sees per intermediate stage (``chain_length - 1``
+        for a waste-free update)."""
+        return self.n_moves if self.chain_length is None else self.chain_length - 1
 
     def check(
         self, *, initial: Any, prior: Any, likelihood: Any, proposal: Any, weighting: str
@@ -214,7 +238,7 @@ class TemperedUpdate:
         n = x.shape[0]
         parents = None if ctx.is_first else parents
         ancestors = None if ctx.is_first else ancestors
-        log_b = transition(x, parents) if self.n_moves > 0 else np.zeros(n)
+        log_b = transition(x, parents) if self.moves_per_stage > 0 else np.zeros(n)
         cloud = Cloud(x, parents, ancestors, log_w, log_b, np.zeros(n), log_lik)
         inc, betas = temper(
             ctx, cloud, as_settings(self), evaluate, transition, np.arange(x.shape[1])
@@ -231,7 +255,8 @@ class TemperedUpdate:
     def __repr__(self) -> str:
         return (
             f"TemperedUpdate(target_ess={self.target_ess}, criterion={self.criterion!r}, "
-            f"n_moves={self.n_moves}, max_stages={self.max_stages}, scale={self.scale})"
+            f"n_moves={self.n_moves}, max_stages={self.max_stages}, scale={self.scale}"
+            + (")" if self.chain_length is None else f", chain_length={self.chain_length})")
         )
 
 

@@ -72,6 +72,28 @@ def test_hash_ignores_presentation_but_not_results(tmp_path):
     assert config_hash(more) != config_hash(cfg)
 
 
+def test_settings_added_later_keep_the_hash_of_configs_written_before_them(tmp_path):
+    """A method's own motion model, the experiment's shipped-model name and the tempered
+    update's chain_length are left out of the hash at their old behaviour, and count when
+    they change it (so sweeps over old configs stay resumable)."""
+    cfg = load_config(write(tmp_path, BASE))
+    data = cfg.model_dump(mode="json")
+    del data["motion_model"]["name"]
+    for m in data["methods"]:
+        del m["motion_model"]
+    assert config_hash(data) == config_hash(cfg)
+    tempered = ["methods.cond.update=tempered"]
+    plain = load_config(write(tmp_path, BASE), tempered)
+    data = plain.model_dump(mode="json")
+    del data["methods"][0]["update"]["params"]["chain_length"]
+    assert config_hash(data) == config_hash(plain)
+    for change in ("methods.man.motion_model.name=k12", "motion_model.name=k12"):
+        assert config_hash(load_config(write(tmp_path, BASE), [change])) != config_hash(cfg)
+    chain = "methods.cond.update.params.chain_length=4"
+    waste_free = load_config(write(tmp_path, BASE), [*tempered, chain])
+    assert config_hash(waste_free) != config_hash(plain)
+
+
 MALFORMED = [
     # (replace old -> new in BASE, expected fragments of the message)
     ("name: tiny\n", "name: tiny\nmethodz: []\n",
@@ -104,6 +126,11 @@ MALFORMED = [
     ("    proposal: bootstrap\n",
      "    proposal: bootstrap\n    resampler: {name: systematic, x: 1}\n",
      ["methods[0].resampler.x", "unknown field", "allowed fields: name, params"]),
+    ("n_particles: 20", "n_particles: 20\n    motion_model: {name: k7}",
+     ["methods[1].motion_model", "motion_model.name must be one of ['default', 'k12']", "'k7'"]),
+    ("n_particles: 20",
+     "n_particles: 20\n    motion_model: {source: file, path: m.json, name: k12}",
+     ["methods[1].motion_model", "with source 'file' give path only"]),
 ]  # fmt: skip
 
 
@@ -221,3 +248,15 @@ def test_state_space_config_is_an_alias_of_configuration():
     old = MethodConfig(name="m", state_space="config", prior="gaussian_ax", likelihood="edge",
                        n_particles=5)  # fmt: skip
     assert old.state_space == "configuration"
+
+
+def test_the_demo_shows_the_recommended_tracker_of_the_comparison():
+    """``handsmc demo``'s recommended is robust_tracking.yaml's, setting for setting."""
+    from experiments.loading import resolve_package_path
+
+    def recommended(name: str) -> dict:
+        path = resolve_package_path(f"package://experiments/configs/{name}.yaml")
+        return load_config(path).method("recommended").model_dump(mode="json")
+
+    assert recommended("demo") == recommended("robust_tracking")
+    assert recommended("demo")["motion_model"]["name"] == "k12"

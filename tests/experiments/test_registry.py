@@ -138,3 +138,15 @@ def test_tempered_update_mixes_in_independent_proposals_when_asked():
     )
     assert isinstance(mixed.move, smc.IndependentMetropolis)
     assert (mixed.move.fraction, mixed.move.inflation) == (0.4, 2.0)
+
+
+def test_tempered_update_is_waste_free_when_given_a_chain_length():
+    reg = Registry()
+    assert reg.build("update", "tempered", {}, {}).chain_length is None
+    wf = reg.build("update", "tempered", {"chain_length": 8}, {})
+    assert (wf.chain_length, wf.moves_per_stage) == (8, 7)
+    groups = {"partitions": [[0], [1]], "tempered": {"chain_length": 4}}
+    inner = reg.build("update", "partitioned", groups, {"model": None, "state_space": None})
+    assert inner.tempered.chain_length == 4
+    with pytest.raises(ValueError, match="chain_length"):
+        reg.build("update", "tempered", {"chain_length": 1}, {})

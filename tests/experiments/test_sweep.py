@@ -142,3 +142,30 @@ def test_trajectory_grid_over_files(tiny_dir):
     cfg = _cfg(tiny_dir, "seeds=[0]")
     specs = expand_runs(cfg, {"sequence.path": [str(tiny_dir / "short.csv")], "method": ["cond"]})
     assert specs[0].config["sequence"]["path"] == str(tiny_dir / "short.csv")
+
+
+def test_a_grid_over_another_axis_keeps_its_values_apart(tiny_dir):
+    """Two runs that differ only in a grid axis other than N (here the motion model) are two
+    rows of the sweep's table, not one collision."""
+    out = tiny_dir / "mm_sweep"
+    cfg = _cfg(tiny_dir, "seeds=[0]", "methods[1].n_particles=4")
+    grid = {"motion_model.name": ["default", "k12"], "method": ["man"]}
+    run_sweep(cfg, out, grid, progress=False)
+    summary = read_json(out / "summary.json")
+    assert summary["failed"] == 0
+    assert sorted(summary["groups"]) == ["man (N=4, motion_model.name=default)",
+                                         "man (N=4, motion_model.name=k12)"]  # fmt: skip
+
+
+def test_progress_messages_name_their_run(tiny_dir):
+    """The parent's progress bars get each run's label with every frame count (a label that
+    arrived as None killed the bar thread with a TypeError)."""
+    import queue as queue_mod
+
+    cfg = _cfg(tiny_dir, "seeds=[0]")
+    spec = expand_runs(cfg, {"method": ["cond"]})[0]
+    q: queue_mod.Queue = queue_mod.Queue()
+    sweep_mod.execute_run(spec, progress=False, queue=q)
+    msgs = [q.get_nowait() for _ in range(q.qsize())]
+    assert msgs and all(m[:2] == (spec.key, spec.label()) for m in msgs)
+    assert msgs[-1][2] == msgs[-1][3] == 5

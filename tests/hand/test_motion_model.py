@@ -131,13 +131,26 @@ def test_learn_is_deterministic_and_complete_graph(small_model):
 
 
 @pytest.mark.slow
-def test_rebuild_reproduces_shipped_file_exactly(tmp_path):
+@pytest.mark.parametrize("name", sorted(mm.SHIPPED_MODELS))
+def test_rebuild_reproduces_shipped_file_exactly(tmp_path, name):
     shared = require_shared_data()
     out = tmp_path / "model.json"
-    model = mm.rebuild_default(shared, out)
-    shipped_file = Path(mm.__file__).parents[1] / "data" / mm.DEFAULT_MODEL_FILE
+    model = mm.rebuild_default(shared, out, name=name)
+    shipped_file = Path(mm.__file__).parents[1] / "data" / mm.SHIPPED_MODELS[name][0]
     assert out.read_bytes() == shipped_file.read_bytes()
-    assert model == NaturalMotionModel.default()
+    assert model == NaturalMotionModel.shipped(name)
+
+
+def test_the_shipped_k12_model_extends_the_default_space():
+    """Same data and settings, four more axes: the first eight agree with the default's."""
+    default, wide = NaturalMotionModel.default(), NaturalMotionModel.shipped("k12")
+    assert (default.n_components, wide.n_components) == (8, 12)
+    np.testing.assert_array_equal(wide.mean, default.mean)
+    np.testing.assert_allclose(np.abs(wide.components[:8]), np.abs(default.components), atol=1e-6)
+    assert wide.info["settings"]["n_components"] == 12
+    assert NaturalMotionModel.shipped() == default
+    with pytest.raises(ValueError, match=r"no shipped natural-motion model named 'k7'.*k12"):
+        NaturalMotionModel.shipped("k7")
 
 
 # ---------------------------------------------------------------- synthetic motion

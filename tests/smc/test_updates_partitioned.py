@@ -76,6 +76,18 @@ def test_partitioned_with_tempering_matches_kalman(model, proposal):
     assert c.means_ok, c
 
 
+@pytest.mark.parametrize("model", ["exact", "half"])
+def test_partitioned_with_waste_free_tempering_matches_kalman(model):
+    tempered = smc.TemperedUpdate(target_ess=0.7, chain_length=4)
+    c = compare_update_to_kalman(
+        MODELS[model], "bootstrap", smc.PartitionedUpdate(GROUPS, tempered=tempered), 0.5,
+        n_particles=100, n_frames=4,
+    )  # fmt: skip
+    assert c.mean_stages > 2.2, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+
+
 def test_dropping_the_final_correction_fails_the_check():
     good = compare_update_to_kalman(
         HALF, "bootstrap", smc.PartitionedUpdate(GROUPS), 0.5, n_particles=400, n_frames=5

@@ -57,6 +57,57 @@ def test_tempered_matches_kalman(proposal, threshold, weighting):
         assert c.resample_fraction == 0.0
 
 
+@pytest.mark.parametrize("threshold", [0.5, 1.0])
+@pytest.mark.parametrize("chain_length", [5, pytest.param(20, marks=pytest.mark.slow)])
+def test_waste_free_matches_kalman(chain_length, threshold):
+    """Waste-free stages (every state of N / P chains kept) target the same posterior."""
+    c = compare_update_to_kalman(
+        SHARP,
+        "bootstrap",
+        smc.TemperedUpdate(target_ess=0.5, chain_length=chain_length),
+        threshold,
+        n_particles=100,
+        n_frames=6,
+    )
+    assert c.mean_stages > 2.0, c
+    assert c.evidence_ok, c
+    assert c.means_ok, c
+
+
+def test_waste_free_with_a_wrong_move_fails_the_check():
+    wrong = smc.TemperedUpdate(target_ess=0.5, chain_length=5, move=_rwm_without_transition)
+    c = compare_update_to_kalman(SHARP, "bootstrap", wrong, 0.5, n_particles=100, n_frames=6)
+    assert not (c.evidence_ok and c.means_ok), c
+
+
+def test_waste_free_costs_chain_moves_over_n_over_p_particles():
+    pf = smc.ParticleFilter(
+        initial=SHARP.initial,
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=smc.TemperedUpdate(chain_length=4, n_moves=7),
+        n_particles=100,
+        seed=0,
+    )
+    res = pf.run(SHARP.observations[:4])
+    # stage 1: N evaluations; each later stage: 25 chains x 3 moves (n_moves unused)
+    np.testing.assert_array_equal(res.n_likelihood_evals, 100 + 75 * (res.stages - 1))
+    assert (res.stages[1:] > 1).all()
+
+
+def test_waste_free_refuses_a_chain_length_that_does_not_divide_n():
+    pf = smc.ParticleFilter(
+        initial=SHARP.initial,
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=smc.TemperedUpdate(chain_length=7),
+        n_particles=100,
+        seed=0,
+    )
+    with pytest.raises(ValueError, match=r"chain_length \(7\) must divide .* particles \(100\)"):
+        pf.run(SHARP.observations[:3])
+
+
 def test_redrawn_ancestors_follow_their_conditional():
     """P(a = k | x) ∝ w^k p(x | x^k): a child next to one parent gets that parent; the
     frequencies over many draws match the conditional."""
@@ -262,6 +313,9 @@ def test_marginal_weighting_needs_pairwise_densities():
         ({"scale": -1.0}, ValueError, "scale"),
         ({"scale": float("nan")}, ValueError, "scale"),
         ({"move": 3}, TypeError, "move"),
+        ({"chain_length": 1}, ValueError, "chain_length"),
+        ({"chain_length": 2.5}, TypeError, "chain_length"),
+        ({"chain_length": True}, TypeError, "chain_length"),
     ],
 )
 def test_bad_arguments_name_the_argument(kwargs, exc, match):

@@ -1,0 +1,24 @@
+"""methods[i].motion_model: a method's own natural-motion model (configuration space and prior)."""
+
+import numpy as np
+
+from experiments.config import ExperimentConfig
+from experiments.loading import load_config
+from experiments.runner import build_filter, run_single
+from experiments.scene import build_scene
+from experiments.sweep import expand_runs
+
+QUIET = ["output.plots=false", "output.animation=false"]
+
+
+def test_a_method_tracks_in_its_own_configuration_space(tiny_dir):
+    cfg = load_config(tiny_dir / "tiny.yaml", [*QUIET, "methods.man.motion_model.name=k12"])
+    scene = build_scene(cfg)
+    _, own, plugins = build_filter(scene, cfg.method("man"), 0)
+    _, shared, _ = build_filter(scene, load_config(tiny_dir / "tiny.yaml", QUIET).method("man"), 0)
+    assert (own.articulation_dim, shared.articulation_dim) == (12, 8)
+    # the manifold proposal walks the k12 model's bases, in 12-D
+    assert plugins["proposal"].bases.shape[1] == 12
+    one = ExperimentConfig.model_validate(expand_runs(cfg, {"method": ["man"]})[0].config)
+    res = run_single(one)
+    assert res.summary.n_frames == 5 and np.isfinite(res.summary.mean_tip_error_px)
