@@ -48,10 +48,14 @@ __all__ = [
     "OutputConfig",
     "ExperimentConfig",
     "PATH_FIELDS",
+    "METHOD_PATH_FIELDS",
 ]
 
 #: Files shipped inside the installed packages: "package://hand/data/trajectories/x.csv".
 PACKAGE_SCHEME = "package://"
+
+#: Fields of each method holding file paths (resolved against the experiment file too).
+METHOD_PATH_FIELDS: tuple[str, ...] = ("motion_model.path",)
 
 #: Dotted paths of the fields holding file paths (resolved against the experiment file).
 PATH_FIELDS: tuple[str, ...] = (
@@ -150,6 +154,10 @@ class MotionModelConfig(StrictModel):
 
         if self.source == "file" and self.path is None:
             raise ValueError("motion_model.path is required when motion_model.source is 'file'")
+        if self.source == "shipped" and self.path is not None:
+            raise ValueError(
+                "motion_model.path applies to source 'file'; a shipped model is chosen by name"
+            )
         if self.source == "file" and self.name != "default":
             raise ValueError(
                 "motion_model.name names a shipped model; with source 'file' give path only"
@@ -380,6 +388,21 @@ class MethodConfig(StrictModel):
     @classmethod
     def _registered(cls, v: PluginSpec, info: ValidationInfo) -> PluginSpec:
         return _check_plugin(info.field_name, v, info)
+
+    @model_validator(mode="after")
+    def _chains_fit_the_particles(self) -> MethodConfig:
+        """A waste-free update's chain_length must divide n_particles (caught here, not at
+        the first tempered frame of a run)."""
+        params = self.update.params or {}
+        inner = params.get("tempered") if self.update.name == "partitioned" else params
+        chain = inner.get("chain_length") if isinstance(inner, dict) else None
+        if isinstance(chain, int) and chain >= 2 and self.n_particles % chain:
+            where = "tempered.chain_length" if self.update.name == "partitioned" else "chain_length"
+            raise ValueError(
+                f"update.params.{where} ({chain}) must divide n_particles ({self.n_particles}): "
+                "a waste-free stage keeps n_particles / chain_length chains"
+            )
+        return self
 
 
 class MetricsConfig(StrictModel):

@@ -29,7 +29,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from experiments.config import PACKAGE_SCHEME, PATH_FIELDS, ExperimentConfig
+from experiments.config import METHOD_PATH_FIELDS, PACKAGE_SCHEME, PATH_FIELDS, ExperimentConfig
 from experiments.errors import ConfigError, RegistryError
 from experiments.registry import Registry
 
@@ -283,13 +283,19 @@ def _resolve_file_paths(data: dict[str, Any], base_dir: Path) -> None:
             return str((base_dir / Path(v).expanduser()).resolve())
         return v
 
-    for dotted in PATH_FIELDS:
+    def fix_at(root: Any, dotted: str) -> None:
         head, _, leaf = dotted.rpartition(".")
-        node: Any = data
+        node: Any = root
         for part in head.split("."):
             node = node.get(part) if isinstance(node, dict) else None
         if isinstance(node, dict) and leaf in node:
             node[leaf] = fix(node[leaf])
+
+    for dotted in PATH_FIELDS:
+        fix_at(data, dotted)
+    for method in data.get("methods") or []:
+        for dotted in METHOD_PATH_FIELDS:
+            fix_at(method, dotted)
     grid = data.get("grid")
     if isinstance(grid, dict):
         for key, values in grid.items():
@@ -482,9 +488,10 @@ def config_hash(config: ExperimentConfig | Mapping[str, Any], length: int = 16) 
     """A stable hash of everything that determines results.
 
     ``name``, ``description``, ``output`` and ``grid`` are left out: they change where and how
-    results are shown, not what they are. Settings added after configs were first hashed
-    (:data:`LATER_DEFAULTS`) are left out while they have the value that reproduces the old
-    behaviour, so configs written before them keep their hash (and sweeps stay resumable).
+    results are shown, not what they are. The settings in :data:`LATER_DEFAULTS` are left
+    out while they have the value that reproduces the behaviour before they existed, so
+    configs written before them keep their hash (and sweeps stay resumable). Settings added
+    before that table existed are not in it: they changed the hash when they came.
     """
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else dict(config)
     for k in ("name", "description", "output", "grid"):

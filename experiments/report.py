@@ -481,19 +481,30 @@ def _sweep_rows(specs: Sequence[Any], records: Sequence[RunOutcome]) -> list[dic
 
 
 #: Grid axes a sweep's table aggregates over (or shows in their own columns) rather than
-#: naming in the row label.
-_AGGREGATED_AXES = ("sequence.path", "seed", "method", "n_particles")
+#: naming in the row label (``seeds`` and ``methods`` are aliases the grid accepts).
+_AGGREGATED_AXES = ("sequence.path", "seed", "seeds", "method", "methods", "n_particles")
 
 
-def _group_label(row: dict[str, Any]) -> str:
-    """``method (N=..., axis=value, ...)``: one row per method, N and other grid axis value
-    (a file's value by its name), so runs that differ only in such an axis stay apart."""
-    extra = [
-        f"{k[5:]}={Path(str(v)).name if k.endswith('path') else v}"
-        for k, v in row.items()
-        if k.startswith("grid.") and k[5:] not in _AGGREGATED_AXES
-    ]
-    return f"{row['method']} (" + ", ".join([f"N={row['n_particles']}", *extra]) + ")"
+def _axis_values(rows: Sequence[dict[str, Any]]) -> dict[str, dict[Any, str]]:
+    """How each labelled grid axis value is shown: a path by its file name, unless two
+    different paths of the axis share that name (then in full)."""
+    shown: dict[str, dict[Any, str]] = {}
+    for k in {k for r in rows for k in r if k.startswith("grid.")}:
+        if k[5:] in _AGGREGATED_AXES:
+            continue
+        values = {str(r[k]) for r in rows if k in r}
+        names = {v: Path(v).name if k.endswith("path") else v for v in values}
+        unique = len(set(names.values())) == len(values)
+        shown[k] = {v: (names[v] if unique else v) for v in values}
+    return shown
+
+
+def _group_label(row: dict[str, Any], shown: dict[str, dict[Any, str]], n: bool = True) -> str:
+    """``method (N=..., axis=value, ...)``: one group per method, N and value of every other
+    grid axis, so runs that differ only in such an axis stay apart."""
+    extra = [f"{k[5:]}={shown[k][str(row[k])]}" for k in sorted(shown) if k in row]
+    parts = ([f"N={row['n_particles']}"] if n else []) + extra
+    return f"{row['method']} ({', '.join(parts)})" if parts else str(row["method"])
 
 
 def write_sweep_report(
@@ -515,9 +526,10 @@ def write_sweep_report(
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
     atomic_write_text(out_dir / "results.csv", buf.getvalue())
 
+    shown = _axis_values(rows)
     groups: dict[str, list[RunOutcome]] = defaultdict(list)
     for row, r in zip(rows, records, strict=True):
-        groups[_group_label(row)].append(r)
+        groups[_group_label(row, shown)].append(r)
     summaries = {}
     for label, rs in groups.items():
         summaries[label] = method_summaries([r.replace(method=label) for r in rs])[label]
@@ -529,7 +541,10 @@ def write_sweep_report(
         "groups": summaries,
     }
     write_json(out_dir / "summary.json", summary)
-    curve = plot_tracked_vs_n(rows, out_dir / "tracked_vs_n.png")
+    curve = plot_tracked_vs_n(
+        [{**r, "method": _group_label(r, shown, n=False)} for r in rows],
+        out_dir / "tracked_vs_n.png",
+    )
     lines = [f"# sweep: {config.name}", "", f"{len(rows)} runs, {len(failed)} failed.", ""]
     lines.append(format_table(summaries))
     if curve is not None:

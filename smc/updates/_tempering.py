@@ -76,8 +76,9 @@ class Cloud:
         self.tempered = self.tempered[idx]
 
     def snapshot(self) -> tuple[Any, ...]:
-        """The per-particle arrays as they are now (the moves replace them, never mutate)."""
-        return (self.x, self.parents, self.ancestors, self.log_b, self.fixed, self.tempered)
+        """The per-particle arrays as they are now (the moves replace the cached terms; the
+        states are copied in case a custom kernel reuses its output buffer)."""
+        return (self.x.copy(), self.parents, self.ancestors, self.log_b, self.fixed, self.tempered)
 
     def stack(self, snapshots: list[tuple[Any, ...]]) -> None:
         """Become the rows of ``snapshots`` one after another (a waste-free stage's chains)."""
@@ -198,6 +199,7 @@ def temper(
         The exponent after each stage.
     """
     n = cloud.x.shape[0]
+    check_chain_length(settings.chain_length, n)  # every frame, not only when a stage needs it
     d = int(dims.shape[0])
     adaptive = settings.scale is None
     scale = 2.38 / math.sqrt(d) if adaptive else float(settings.scale)  # type: ignore[arg-type]
@@ -231,8 +233,7 @@ def temper(
             steps, kept = settings.n_moves, None
         else:
             cloud.take(chain_starts(ctx, cloud.log_w, chain))
-            steps, kept = chain - 1, [cloud.snapshot()]
-        cloud.log_w = np.full(n, -math.log(n))
+            steps, kept, rates = chain - 1, [cloud.snapshot()], []
         total = 0.0
         for _ in range(steps):
             target = MoveTarget(
@@ -246,12 +247,34 @@ def temper(
                 cloud_cov=cov,
             )
             rate = _move(ctx, cloud, target, evaluate, settings)
-            if adaptive:
-                scale = min(max(scale * math.exp(rate - TARGET_ACCEPTANCE), 1e-3), 1e2)
             if kept is not None:
+                # a chain's kernel must not depend on the chain's own past: the scale
+                # stays fixed within a waste-free stage and adapts between stages
                 kept.append(cloud.snapshot())
+                rates.append(rate)
+            elif adaptive:
+                scale = _adapted(scale, rate)
         if kept is not None:
             cloud.stack(kept)
+            if adaptive and rates:
+                scale = _adapted(scale, float(np.mean(rates)))
+        cloud.log_w = np.full(n, -math.log(n))
+
+
+def _adapted(scale: float, rate: float) -> float:
+    """The random-walk scale moved towards :data:`TARGET_ACCEPTANCE` after acceptance ``rate``."""
+    return min(max(scale * math.exp(rate - TARGET_ACCEPTANCE), 1e-3), 1e2)
+
+
+def check_chain_length(chain_length: int | None, n: int) -> None:
+    """Refuse a waste-free ``chain_length`` that does not divide the ``n`` particles."""
+    if chain_length is not None and n % chain_length:
+        divisors = [p for p in range(2, n + 1) if n % p == 0][:6]
+        raise ValueError(
+            f"chain_length ({chain_length}) must divide the number of particles ({n}): a "
+            "waste-free stage keeps N / chain_length chains of chain_length states "
+            f"(chain lengths that divide {n}: {', '.join(map(str, divisors))}, ...)"
+        )
 
 
 def chain_starts(ctx: FrameContext, log_w: np.ndarray, chain_length: int) -> np.ndarray:
@@ -261,11 +284,7 @@ def chain_starts(ctx: FrameContext, log_w: np.ndarray, chain_length: int) -> np.
     each row's expected count is then ``N w_i / chain_length`` for any unbiased resampler.
     """
     n = log_w.shape[0]
-    if n % chain_length:
-        raise ValueError(
-            f"chain_length ({chain_length}) must divide the number of particles ({n}): a "
-            "waste-free stage keeps N / chain_length chains of chain_length states"
-        )
+    check_chain_length(chain_length, n)
     idx = ctx.resample(log_w)
     keep = np.sort(ctx.rng.choice(n, size=n // chain_length, replace=False))
     return idx[keep]

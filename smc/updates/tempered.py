@@ -66,12 +66,14 @@ class TemperedUpdate:
         Waste-free SMC (Dau & Chopin 2022): at each intermediate stage resample only
         ``N / chain_length`` particles, run each as an MCMC chain of ``chain_length - 1``
         moves and keep *every* state of every chain as a particle (``N`` again, equally
-        weighted; ``n_moves`` is then unused). The same cost per stage as
-        ``n_moves = chain_length - 1`` over ``N / chain_length`` particles, instead of the
-        standard update's ``n_moves * N``; the chains' intermediate states are not thrown
-        away. Consistent (means and evidence converge as ``N`` grows), though unlike the
-        standard update the evidence is not unbiased for fixed ``N``. ``chain_length`` must
-        divide ``N``. ``None`` (default): the standard resample-move stage.
+        weighted; ``n_moves`` is then unused). A stage costs ``(P - 1) N / P`` likelihood
+        evaluations (``P = chain_length``), about ``N``, against the standard stage's
+        ``n_moves * N``, and the chains' intermediate states are not thrown away. It is a
+        standard SMC sampler over the ``N / P`` chains (a chain weighted by the mean of its
+        states' weights), so the evidence stays unbiased up to the adaptation, as in the
+        standard stage; the random-walk scale is held fixed within a stage and adapted
+        between stages. ``chain_length`` must divide ``N``. ``None`` (default): the
+        standard resample-move stage.
 
     Notes
     -----
@@ -146,8 +148,8 @@ class TemperedUpdate:
 
     @property
     def moves_per_stage(self) -> int:
-        """MCMC moves each particle position sees per intermediate stage (``chain_length - 1``
-        for a waste-free update)."""
+        """MCMC moves applied per intermediate stage: ``n_moves`` to every particle, or, for a
+        waste-free update, ``chain_length - 1`` along each chain."""
         return self.n_moves if self.chain_length is None else self.chain_length - 1
 
     def check(

@@ -89,7 +89,7 @@ def test_settings_added_later_keep_the_hash_of_configs_written_before_them(tmp_p
     assert config_hash(data) == config_hash(plain)
     for change in ("methods.man.motion_model.name=k12", "motion_model.name=k12"):
         assert config_hash(load_config(write(tmp_path, BASE), [change])) != config_hash(cfg)
-    chain = "methods.cond.update.params.chain_length=4"
+    chain = "methods.cond.update.params.chain_length=5"
     waste_free = load_config(write(tmp_path, BASE), [*tempered, chain])
     assert config_hash(waste_free) != config_hash(plain)
 
@@ -126,6 +126,9 @@ MALFORMED = [
     ("    proposal: bootstrap\n",
      "    proposal: bootstrap\n    resampler: {name: systematic, x: 1}\n",
      ["methods[0].resampler.x", "unknown field", "allowed fields: name, params"]),
+    ("    proposal: bootstrap\n",
+     "    proposal: bootstrap\n    update: {name: tempered, params: {chain_length: 7}}\n",
+     ["methods[0]", "update.params.chain_length (7) must divide n_particles (50)"]),
     ("n_particles: 20", "n_particles: 20\n    motion_model: {name: k7}",
      ["methods[1].motion_model", "motion_model.name must be one of ['default', 'k12']", "'k7'"]),
     ("n_particles: 20",

@@ -22,3 +22,23 @@ def test_a_method_tracks_in_its_own_configuration_space(tiny_dir):
     one = ExperimentConfig.model_validate(expand_runs(cfg, {"method": ["man"]})[0].config)
     res = run_single(one)
     assert res.summary.n_frames == 5 and np.isfinite(res.summary.mean_tip_error_px)
+
+
+def test_a_methods_model_file_resolves_against_the_config_file(tiny_dir, monkeypatch, tmp_path):
+    text = (tiny_dir / "tiny.yaml").read_text().replace(
+        "    weighting: marginal\n",
+        "    weighting: marginal\n    motion_model: {source: file, path: models/m.json}\n",
+    )
+    (tiny_dir / "own.yaml").write_text(text)
+    monkeypatch.chdir(tmp_path)  # another working directory
+    cfg = load_config(tiny_dir / "own.yaml")
+    assert cfg.method("man").motion_model.path == str((tiny_dir / "models" / "m.json").resolve())
+
+
+def test_a_shipped_model_takes_no_path(tiny_dir):
+    import pytest
+
+    from experiments.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="motion_model.path applies to source 'file'"):
+        load_config(tiny_dir / "tiny.yaml", ["methods.man.motion_model.path=m.json"])

@@ -169,3 +169,18 @@ def test_progress_messages_name_their_run(tiny_dir):
     msgs = [q.get_nowait() for _ in range(q.qsize())]
     assert msgs and all(m[:2] == (spec.key, spec.label()) for m in msgs)
     assert msgs[-1][2] == msgs[-1][3] == 5
+
+
+def test_seeds_aggregate_and_same_named_files_stay_apart(tiny_dir):
+    """``seeds`` (an alias the grid accepts) is aggregated like ``seed``; on another axis, two
+    files of the same name in different folders are labelled in full, apart."""
+    out = tiny_dir / "seeds_alias"
+    run_sweep(_cfg(tiny_dir), out, {"seeds": [0, 1], "method": ["cond"]}, progress=False)
+    assert list(read_json(out / "summary.json")["groups"]) == ["cond (N=16)"]
+    from experiments.report import _axis_values
+
+    paths = [str(tiny_dir / sub / "m.json") for sub in ("a", "b")]
+    shown = _axis_values([{"grid.motion_model.path": p} for p in paths])
+    assert sorted(shown["grid.motion_model.path"].values()) == sorted(paths)
+    one = _axis_values([{"grid.motion_model.path": paths[0]}])
+    assert one["grid.motion_model.path"][paths[0]] == "m.json"

@@ -57,17 +57,26 @@ def test_tempered_matches_kalman(proposal, threshold, weighting):
         assert c.resample_fraction == 0.0
 
 
-@pytest.mark.parametrize("threshold", [0.5, 1.0])
-@pytest.mark.parametrize("chain_length", [5, pytest.param(20, marks=pytest.mark.slow)])
-def test_waste_free_matches_kalman(chain_length, threshold):
+@pytest.mark.parametrize(
+    "chain_length,threshold,proposal,weighting",
+    [
+        (5, 0.5, "bootstrap", "standard"),
+        (5, 1.0, "bootstrap", "standard"),
+        (5, 0.5, "random_walk", "marginal"),  # the parents redrawn from P(a | x) too
+        pytest.param(20, 0.5, "bootstrap", "standard", marks=pytest.mark.slow),
+        pytest.param(20, 1.0, "random_walk", "standard", marks=pytest.mark.slow),
+    ],
+)
+def test_waste_free_matches_kalman(chain_length, threshold, proposal, weighting):
     """Waste-free stages (every state of N / P chains kept) target the same posterior."""
     c = compare_update_to_kalman(
         SHARP,
-        "bootstrap",
+        proposal,
         smc.TemperedUpdate(target_ess=0.5, chain_length=chain_length),
         threshold,
         n_particles=100,
         n_frames=6,
+        weighting=weighting,
     )
     assert c.mean_stages > 2.0, c
     assert c.evidence_ok, c
