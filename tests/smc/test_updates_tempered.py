@@ -22,6 +22,18 @@ MODEL_4D = model_4d()
 FAST = {("bootstrap", 0.5), ("random_walk", 1.0), ("random_walk", 0.0)}
 
 
+def _sharp_filter(update: object, n_particles: int = 100) -> smc.ParticleFilter:
+    """The sharp 1-D model's filter with ``update``."""
+    return smc.ParticleFilter(
+        initial=SHARP.initial,
+        prior=SHARP.prior,
+        likelihood=SHARP.likelihood,
+        update=update,
+        n_particles=n_particles,
+        seed=0,
+    )
+
+
 def _cases() -> list:
     out = []
     for proposal in ("bootstrap", "random_walk"):
@@ -90,14 +102,7 @@ def test_waste_free_with_a_wrong_move_fails_the_check():
 
 
 def test_waste_free_costs_chain_moves_over_n_over_p_particles():
-    pf = smc.ParticleFilter(
-        initial=SHARP.initial,
-        prior=SHARP.prior,
-        likelihood=SHARP.likelihood,
-        update=smc.TemperedUpdate(chain_length=4, n_moves=7),
-        n_particles=100,
-        seed=0,
-    )
+    pf = _sharp_filter(smc.TemperedUpdate(chain_length=4, n_moves=7))
     res = pf.run(SHARP.observations[:4])
     # stage 1: N evaluations; each later stage: 25 chains x 3 moves (n_moves unused)
     np.testing.assert_array_equal(res.n_likelihood_evals, 100 + 75 * (res.stages - 1))
@@ -105,14 +110,7 @@ def test_waste_free_costs_chain_moves_over_n_over_p_particles():
 
 
 def test_waste_free_refuses_a_chain_length_that_does_not_divide_n():
-    pf = smc.ParticleFilter(
-        initial=SHARP.initial,
-        prior=SHARP.prior,
-        likelihood=SHARP.likelihood,
-        update=smc.TemperedUpdate(chain_length=7),
-        n_particles=100,
-        seed=0,
-    )
+    pf = _sharp_filter(smc.TemperedUpdate(chain_length=7))
     with pytest.raises(ValueError, match=r"chain_length \(7\) must divide .* particles \(100\)"):
         pf.run(SHARP.observations[:3])
 
@@ -262,14 +260,7 @@ def test_tempered_frame_zero_evidence_is_unbiased():
 
 
 def test_max_stages_one_is_the_importance_update_in_distribution():
-    pf = smc.ParticleFilter(
-        initial=SHARP.initial,
-        prior=SHARP.prior,
-        likelihood=SHARP.likelihood,
-        update=smc.TemperedUpdate(max_stages=1),
-        n_particles=100,
-        seed=0,
-    )
+    pf = _sharp_filter(smc.TemperedUpdate(max_stages=1))
     res = pf.run(SHARP.observations)
     assert (res.stages == 1).all()
     assert (res.n_likelihood_evals == 100).all()
