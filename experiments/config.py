@@ -393,15 +393,17 @@ class MethodConfig(StrictModel):
     def _chains_fit_the_particles(self) -> MethodConfig:
         """A waste-free update's chain_length must divide n_particles (caught here, not at
         the first tempered frame of a run)."""
+        import smc
+
         params = self.update.params or {}
         inner = params.get("tempered") if self.update.name == "partitioned" else params
         chain = inner.get("chain_length") if isinstance(inner, dict) else None
-        if isinstance(chain, int) and chain >= 2 and self.n_particles % chain:
+        if isinstance(chain, int) and chain >= 2:
             where = "tempered.chain_length" if self.update.name == "partitioned" else "chain_length"
-            raise ValueError(
-                f"update.params.{where} ({chain}) must divide n_particles ({self.n_particles}): "
-                "a waste-free stage keeps n_particles / chain_length chains"
-            )
+            try:
+                smc.TemperedUpdate(chain_length=chain).check_particles(self.n_particles)
+            except ValueError as err:
+                raise ValueError(f"update.params.{where}: {err}") from None
         return self
 
 

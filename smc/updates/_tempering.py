@@ -42,6 +42,12 @@ class Settings:
     move: MoveKernel
     chain_length: int | None = None
 
+    @property
+    def moves_per_stage(self) -> int:
+        """MCMC moves per intermediate stage: ``n_moves`` to every particle, or, waste-free,
+        ``chain_length - 1`` along each chain (0: the moves' transition term is not needed)."""
+        return self.n_moves if self.chain_length is None else self.chain_length - 1
+
 
 class Cloud:
     """Mutable per-frame particle system (see the module docstring)."""
@@ -283,8 +289,7 @@ def chain_starts(ctx: FrameContext, log_w: np.ndarray, chain_length: int) -> np.
     The filter's resampler draws ``N`` rows and a uniformly random subset of them is kept:
     each row's expected count is then ``N w_i / chain_length`` for any unbiased resampler.
     """
-    n = log_w.shape[0]
-    check_chain_length(chain_length, n)
+    n = log_w.shape[0]  # temper() has checked that chain_length divides n
     idx = ctx.resample(log_w)
     keep = np.sort(ctx.rng.choice(n, size=n // chain_length, replace=False))
     return idx[keep]

@@ -243,13 +243,12 @@ class PartitionedUpdate:
                     return log_b(states, par), p[:, :j].sum(axis=1), p[:, j]
 
                 settings = as_settings(self.tempered)
-                moves = settings.n_moves > 0 or settings.chain_length is not None
                 cloud = Cloud(
                     x,
                     parents,
                     ancestors,
                     log_w,
-                    log_b(x, parents) if moves else np.zeros(n),
+                    log_b(x, parents) if settings.moves_per_stage else np.zeros(n),
                     s_new,
                     g,
                 )

@@ -10,7 +10,7 @@ import numpy as np
 
 from smc._checks import positive_int
 from smc.logmath import log_sum_exp
-from smc.updates._tempering import Cloud, as_settings, temper
+from smc.updates._tempering import Cloud, as_settings, check_chain_length, temper
 from smc.updates.base import FrameContext, UpdateResult, require_methods
 from smc.updates.importance import ImportanceUpdate
 from smc.updates.moves import MoveKernel, random_walk_metropolis
@@ -150,7 +150,14 @@ class TemperedUpdate:
     def moves_per_stage(self) -> int:
         """MCMC moves applied per intermediate stage: ``n_moves`` to every particle, or, for a
         waste-free update, ``chain_length - 1`` along each chain."""
-        return self.n_moves if self.chain_length is None else self.chain_length - 1
+        return as_settings(self).moves_per_stage
+
+    def check_particles(self, n_particles: int) -> None:
+        """Refuse a ``chain_length`` that does not divide ``n_particles`` (ValueError).
+
+        Runs at every tempered frame; call it to find out before a run.
+        """
+        check_chain_length(self.chain_length, n_particles)
 
     def check(
         self, *, initial: Any, prior: Any, likelihood: Any, proposal: Any, weighting: str
@@ -240,11 +247,10 @@ class TemperedUpdate:
         n = x.shape[0]
         parents = None if ctx.is_first else parents
         ancestors = None if ctx.is_first else ancestors
-        log_b = transition(x, parents) if self.moves_per_stage > 0 else np.zeros(n)
+        settings = as_settings(self)
+        log_b = transition(x, parents) if settings.moves_per_stage else np.zeros(n)
         cloud = Cloud(x, parents, ancestors, log_w, log_b, np.zeros(n), log_lik)
-        inc, betas = temper(
-            ctx, cloud, as_settings(self), evaluate, transition, np.arange(x.shape[1])
-        )
+        inc, betas = temper(ctx, cloud, settings, evaluate, transition, np.arange(x.shape[1]))
         return UpdateResult(
             cloud.x,
             cloud.log_w,
