@@ -10,7 +10,14 @@ generated section of ``docs/results.md``:
 * the table (mean over recordings and seeds; likelihood evaluations per frame, MCMC moves
   and partial likelihoods counted, are the budget the methods are compared at);
 * per recording, each method's tracked fraction (mean over seeds) and its lost runs;
-* ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame.
+* ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame;
+* why each lost run of ``--diagnose`` (default ``recommended``) was lost
+  (:mod:`experiments.loss_diagnosis`): over the ten frames that define the loss, the
+  method's per-frame target at the truth against its estimate, and a verdict: ``search``
+  (the truth scores higher: the sampler missed it), ``prior`` (the image terms prefer the
+  truth, the potentials outweigh them), ``representation`` (only the exact 20-joint truth
+  beats the estimate on the image) or ``image`` (the image terms prefer the wrong pose even
+  over the exact truth).
 
 Usage::
 
@@ -25,7 +32,10 @@ shipped test-subject excerpts are tracked and the report says so).
 ``--json`` keys: ``recordings``, ``seeds``, ``frames``, ``table`` (per method:
 the aggregate summary incl. ``evals_per_frame``, ``tracked_fraction``,
 ``min_tracked_fraction``, ``mean_tip_error_px``, ``tip_error_hl``), ``per_recording``,
-``failed_runs``, ``wall_s``.
+``failed_runs``, ``wall_s``, ``loss_diagnosis`` (per diagnosed lost run: ``method``,
+``seed``, ``sequence``, ``lost_at``, ``frames``, ``verdict`` and the medians
+``median_target_gap``, ``median_image_gap``, ``median_prior_gap``,
+``median_exact_image_gap``, nats, truth minus estimate).
 """
 
 from __future__ import annotations
@@ -45,6 +55,7 @@ if str(ROOT) not in sys.path:
 from benchmarks.paper_comparison import write_docs as _write_section  # noqa: E402
 from experiments.io import write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
+from experiments.loss_diagnosis import VERDICTS, diagnose_run_folder  # noqa: E402
 from experiments.records import RunOutcome, RunRecord  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
 from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
@@ -144,6 +155,32 @@ def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str])
     return "\n".join(lines) + "\n"
 
 
+def diagnose(records: list[RunRecord], out: Path, methods: list[str]) -> list[dict[str, Any]]:
+    """:func:`experiments.loss_diagnosis.diagnose_run_folder` for the lost runs of ``methods``."""
+    found = []
+    for r in sorted(records, key=lambda r: (r.method, r.sequence["name"], r.seed)):
+        lost = r.summary.lost_at_frame
+        if r.method in methods and lost is not None:
+            found.append(diagnose_run_folder(out / "runs" / r.key, int(lost), r.seed).summary())
+    return found
+
+
+def diagnosis_table(rows: list[dict[str, Any]]) -> str:
+    """Markdown: one row per diagnosed lost run, then the verdicts' counts."""
+    lines = ["| method | recording | seed | lost at | target | image terms | prior | "
+             "image, exact truth | verdict |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for d in rows:
+        lines.append(
+            f"| {d['method']} | {d['sequence']} | {d['seed']} | {d['lost_at']} | "
+            f"{d['median_target_gap']:+.1f} | {d['median_image_gap']:+.1f} | "
+            f"{d['median_prior_gap']:+.1f} | {d['median_exact_image_gap']:+.1f} | "
+            f"{d['verdict']} |"
+        )
+    counts = {v: sum(d["verdict"] == v for d in rows) for v in VERDICTS}
+    tail = ", ".join(f"{v} {n}" for v, n in counts.items())
+    return "\n".join(lines) + f"\n\nVerdicts: {tail}.\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the comparison; see the module docstring."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -162,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per recording (>= 3 for docs)")
     ap.add_argument("--docs", type=Path, default=ROOT / "docs")
     ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
+    ap.add_argument("--diagnose", default="recommended",
+                    help="comma-separated methods whose lost runs are diagnosed ('': none)")
     ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
                     help="config override passed to every run (repeatable)")
     args = ap.parse_args(argv)
@@ -210,6 +249,12 @@ def main(argv: list[str] | None = None) -> int:
     for m, a in table.items():
         print(f"{m}: min tracked over recordings {a['min_tracked_fraction']}, "
               f"tip error {a['tip_error_hl']} of the hand length")  # fmt: skip
+    diag_methods = [m.strip() for m in args.diagnose.split(",") if m.strip()]
+    diagnosis = diagnose(ok, out, diag_methods)
+    if diagnosis:
+        print("Lost runs: the per-frame target at the truth minus at the estimate (nats, "
+              "median over the loss's frames)")  # fmt: skip
+        print(diagnosis_table(diagnosis), end="")
     if failed:
         print(f"{len(failed)} runs failed, e.g. {failed[0].error}")
     wall = time.perf_counter() - t0
@@ -217,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
           f"sweep in {out}")  # fmt: skip
     figures = {"recordings": names, "source": note, "seeds": seeds, "frames": frames,
                "table": table, "per_recording": per, "failed_runs": len(failed),
-               "wall_s": wall}  # fmt: skip
+               "wall_s": wall, "loss_diagnosis": diagnosis}  # fmt: skip
     if args.json:
         write_json(args.json, figures)
     if not args.no_docs and not args.quick:
@@ -239,6 +284,18 @@ def main(argv: list[str] | None = None) -> int:
                 f"{100 * (a['tip_error_hl'] or float('nan')):.1f} %"
                 for m, a in table.items()) + ".", "",
             "![tracked fraction against evaluations per frame](images/tracked_vs_evals.png)",
+            *([] if not diagnosis else [
+                "", "Why the lost runs of " + ", ".join(f"`{m}`" for m in diag_methods)
+                + " were lost (`experiments.loss_diagnosis`): over the frames that define "
+                "the loss, the method's per-frame target (image terms and potentials) at "
+                "the truth minus at its estimate, median in nats (positive: the truth "
+                "scores higher); *image terms* alone; *prior* the potentials' share; "
+                "*image, exact truth* the image terms at the exact 20-joint truth in the "
+                "joint space. Verdict: `search` the truth scores higher, so the sampler "
+                "missed it; `prior` the image prefers the truth and the potentials outweigh "
+                "it; `representation` only the exact truth beats the estimate on the image; "
+                "`image` the image terms prefer the wrong pose even over the exact truth.",
+                "", diagnosis_table(diagnosis).rstrip("\n")]),
         ])  # fmt: skip
         print(f"wrote {_write_section(args.docs, section, BEGIN, END)} and {img}")
     return 1 if failed else 0

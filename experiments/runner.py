@@ -51,6 +51,7 @@ __all__ = [
     "derive_seed",
     "build_state_space",
     "build_filter",
+    "build_likelihood",
     "load_motion_model",
 ]
 
@@ -120,24 +121,7 @@ def build_filter(
     registry
         The plug-in registry (default: the process-wide one).
     """
-    reg = registry or default_registry()
-    sequence = scene.sequence
-    load = _loader(scene, method)
-    motion = load() if method.state_space == "configuration" else None
-    space = build_state_space(method, scene.joint_names, motion)
-    init = space.from_render(sequence.initial_angles[None], sequence.initial_pose[None])[0]
-    values: dict[str, Any] = {
-        "state_space": space,
-        "model": scene.model,
-        "articulated_model": scene.model,
-        "spec": scene.spec,
-        "image_shape": sequence.image_shape,
-        "initial_state": init,
-        "dim": space.dim,
-    }
-    if motion is not None:
-        values["motion_model"] = motion
-    ctx = _LazyContext(values, {} if motion is not None else {"motion_model": load})
+    space, ctx, reg = _context(scene, method, registry)
     plugins = {
         role: reg.build(role, getattr(method, role).name, getattr(method, role).params, ctx)
         for role in ("initial", "prior", "proposal", "likelihood", "resampler", "update")
@@ -155,6 +139,49 @@ def build_filter(
         seed=derive_seed(seed, method.name),
     )
     return pf, space, plugins
+
+
+def _context(
+    scene: Scene, method: MethodConfig, registry: Registry | None
+) -> tuple[StateSpace, Mapping[str, Any], Registry]:
+    """The method's state space, the plug-ins' injection context and the registry."""
+    reg = registry or default_registry()
+    load = _loader(scene, method)
+    motion = load() if method.state_space == "configuration" else None
+    space = build_state_space(method, scene.joint_names, motion)
+    sequence = scene.sequence
+    init = space.from_render(sequence.initial_angles[None], sequence.initial_pose[None])[0]
+    values: dict[str, Any] = {
+        "state_space": space,
+        "model": scene.model,
+        "articulated_model": scene.model,
+        "spec": scene.spec,
+        "image_shape": sequence.image_shape,
+        "initial_state": init,
+        "dim": space.dim,
+    }
+    if motion is not None:
+        values["motion_model"] = motion
+    ctx = _LazyContext(values, {} if motion is not None else {"motion_model": load})
+    return space, ctx, reg
+
+
+def build_likelihood(
+    scene: Scene, method: MethodConfig, registry: Registry | None = None
+) -> tuple[smc.Likelihood, StateSpace]:
+    """The method's likelihood plug-in and state space alone (no filter, no other plug-in).
+
+    Parameters
+    ----------
+    scene
+        The experiment's scene.
+    method
+        The method (its ``likelihood``, ``state_space``, ``pose`` and ``motion_model``).
+    registry
+        The plug-in registry (default: the process-wide one).
+    """
+    space, ctx, reg = _context(scene, method, registry)
+    return reg.build("likelihood", method.likelihood.name, method.likelihood.params, ctx), space
 
 
 def _loader(scene: Scene, method: MethodConfig) -> Callable[[], Any]:

@@ -130,3 +130,20 @@ def test_real_video_quick(tmp_path):
     assert figs["frames"] == 4 and 150 < figs["hand_length_px"] < 250
     assert 0 <= figs["edges.tracked_fraction"] <= 1 and figs["edges.keypoint_error_px"] > 0
     assert figs["threshold_px"] == 0.1 * figs["hand_length_px"]
+
+
+def test_robust_tracking_quick_diagnoses_lost_runs(tmp_path):
+    # a loss threshold no estimate meets: every run is lost at frame 0 and diagnosed
+    out = tmp_path / "robust.json"
+    proc = _run("robust_tracking.py", "--quick", "--allow-fixtures", "--methods",
+                "recommended,condensation_kd", "--set", "metrics.lost_run=2", "--set",
+                "metrics.lost_fraction=0.001", "--json", str(out),
+                "--out", str(tmp_path / "sweep"))  # fmt: skip
+    assert "| recommended |" in proc.stdout and "Verdicts:" in proc.stdout
+    figs = json.loads(out.read_text())
+    (diag,) = figs["loss_diagnosis"]  # only recommended's lost run, the default --diagnose
+    assert (diag["method"], diag["lost_at"], diag["frames"]) == ("recommended", 0, [0, 1])
+    assert diag["verdict"] in ("search", "prior", "representation", "image")
+    # over two frames a median is the mean, so the image and prior shares add up to the target
+    gaps = diag["median_image_gap"] + diag["median_prior_gap"] - diag["median_target_gap"]
+    assert abs(gaps) < 1e-6 * max(1.0, abs(diag["median_target_gap"]))

@@ -1,0 +1,228 @@
+"""Why a run lost the hand: did the search miss the truth, or does the target prefer the loss?
+
+A filter targets, frame by frame, the method's likelihood: the image terms (tempered) plus
+the state potentials it carries (the natural prior, the joint limits). When a run is lost
+(:func:`experiments.metrics.lost_at_frame`), compare that per-frame target at the truth
+with the target at the run's estimate over the frames that define the loss:
+
+* the truth scores higher: the target would have held the hand and the **search** did not
+  find it (more or better-placed particles, moves or proposals can help);
+* the estimate scores higher, although the image terms alone prefer the truth: the
+  **prior** (the potentials) outweighs the image;
+* the image terms prefer the estimate in the method's state space, but the *exact* truth
+  (all joints, scored in the joint space) beats it on the image: the state space cannot
+  **represent** the pose (its projection of the truth fits the image worse);
+* the image terms prefer the estimate even over the exact truth: the **image** model
+  itself prefers the wrong pose, and no search or prior tuning of this target can hold it.
+
+In the configuration space the "truth" is the true pose projected orthogonally into the
+space (:meth:`hand.tracking.state_space.StateSpace.from_render`). The transition density is
+left out: the comparison is the per-frame target, so a loss in a fast burst that the
+dynamics penalise reads as a search failure.
+
+Examples
+--------
+>>> import numpy as np
+>>> verdict(target_gap=np.array([3.0]), image_gap=np.array([5.0]),
+...         exact_image_gap=np.array([5.0]))
+'search'
+>>> verdict(np.array([-3.0]), np.array([-1.0]), np.array([4.0]))
+'representation'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.config import ExperimentConfig
+from experiments.errors import ExperimentError
+from experiments.io import parse_csv
+from experiments.loading import load_config
+from experiments.records import POSE_LABELS
+from experiments.runner import build_likelihood
+from experiments.scene import Scene, cached_scene
+
+__all__ = ["LossDiagnosis", "VERDICTS", "diagnose_loss", "diagnose_run_folder", "verdict"]
+
+#: The verdicts, in the order :func:`verdict` tests them.
+VERDICTS = ("search", "prior", "representation", "image")
+
+
+@dataclass(frozen=True)
+class LossDiagnosis:
+    """The per-frame target at the truth against the estimate over a run's loss window.
+
+    Gaps are *truth minus estimate*, in nats of the method's target (positive: the truth
+    scores higher), one value per frame of ``frames``.
+
+    Attributes
+    ----------
+    method, seed, sequence
+        The run.
+    lost_at
+        The first frame of the loss.
+    frames
+        The frames compared (the loss window: ``lost_at`` and the next ``lost_run - 1``).
+    target_gap
+        The whole target (image terms and potentials).
+    image_gap
+        The image terms alone (tempered as the method tempers them).
+    exact_image_gap
+        The image terms at the exact truth (all joints, the joint space) minus the estimate's.
+    verdict
+        One of :data:`VERDICTS`, from the gaps' medians over the window.
+    """
+
+    method: str
+    seed: int
+    sequence: str
+    lost_at: int
+    frames: np.ndarray
+    target_gap: np.ndarray
+    image_gap: np.ndarray
+    exact_image_gap: np.ndarray
+    verdict: str
+
+    @property
+    def prior_gap(self) -> np.ndarray:
+        """The potentials' share of :attr:`target_gap`."""
+        return self.target_gap - self.image_gap
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: the run, the verdict and the gaps' medians over the window."""
+        out = {k: v for k, v in asdict(self).items() if not isinstance(v, np.ndarray)}
+        for name in ("target_gap", "image_gap", "prior_gap", "exact_image_gap"):
+            out[f"median_{name}"] = float(np.median(getattr(self, name)))
+        out["frames"] = [int(self.frames[0]), int(self.frames[-1])]
+        return out
+
+
+def verdict(target_gap: np.ndarray, image_gap: np.ndarray, exact_image_gap: np.ndarray) -> str:
+    """The failure's kind from the gaps' medians (see the module docstring)."""
+    if np.median(target_gap) > 0:
+        return "search"
+    if np.median(image_gap) > 0:
+        return "prior"
+    if np.median(exact_image_gap) > 0:
+        return "representation"
+    return "image"
+
+
+def _potentials(likelihood: Any, states: np.ndarray) -> np.ndarray:
+    """The state potentials a likelihood adds to its image terms (0 without)."""
+    prior = getattr(likelihood, "prior", None)
+    if prior is None:
+        return np.zeros(len(states))
+    return np.asarray(prior.log_density(states), dtype=float)
+
+
+def diagnose_loss(
+    config: ExperimentConfig,
+    method: str,
+    seed: int,
+    estimate_angles: np.ndarray,
+    estimate_pose: np.ndarray,
+    lost_at: int,
+    scene: Scene | None = None,
+) -> LossDiagnosis:
+    """Compare the method's target at the truth and at a lost run's estimate.
+
+    Parameters
+    ----------
+    config
+        The experiment (its scene and the method named ``method``).
+    method
+        The method's name.
+    seed
+        The run's seed (reported only: the target does not depend on it).
+    estimate_angles, estimate_pose
+        The run's estimate, ``(T, J)`` degrees and ``(T, P)``, as ``frames.csv`` has them.
+    lost_at
+        The first frame of the loss.
+    scene
+        The experiment's scene (default: :func:`experiments.scene.cached_scene`).
+
+    Raises
+    ------
+    ExperimentError
+        The method is not in the config, the sequence has no truth, or ``lost_at`` lies
+        outside the estimate.
+    """
+    found = [m for m in config.methods if m.name == method]
+    if not found:
+        raise ExperimentError(f"diagnose: no method {method!r} in {config.name!r}")
+    spec = found[0]
+    scene = cached_scene(config) if scene is None else scene
+    seq = scene.sequence
+    if seq.truth_angles is None or seq.truth_pose is None:
+        raise ExperimentError(f"diagnose: sequence {seq.name!r} has no true joint angles")
+    angles = np.asarray(estimate_angles, dtype=float)
+    pose = np.asarray(estimate_pose, dtype=float)
+    if not 0 <= lost_at < len(angles):
+        raise ExperimentError(f"diagnose: lost_at {lost_at} outside the {len(angles)} frames")
+    frames = np.arange(lost_at, min(lost_at + config.metrics.lost_run, len(angles)))
+    own, space = build_likelihood(scene, spec)
+    exact, joint = (own, space) if space.kind == "joint" else build_likelihood(
+        scene, spec.model_copy(update={"state_space": "joint"})
+    )  # fmt: skip
+    gaps = np.empty((3, len(frames)))
+    for t, obs in enumerate(seq.run_observations()):  # each frame with its own memo
+        if t > frames[-1]:
+            break
+        if t < frames[0]:
+            continue
+        both = np.stack([seq.truth_angles[t], angles[t]]), np.stack([seq.truth_pose[t], pose[t]])
+        x = space.from_render(*both)
+        total = np.asarray(own.log_likelihood(x, obs), dtype=float)
+        image = total - _potentials(own, x)
+        xj = joint.from_render(*both)
+        image_j = np.asarray(exact.log_likelihood(xj, obs), dtype=float) - _potentials(exact, xj)
+        gaps[:, t - frames[0]] = total[0] - total[1], image[0] - image[1], image_j[0] - image_j[1]
+    return LossDiagnosis(
+        method=method,
+        seed=int(seed),
+        sequence=seq.name,
+        lost_at=int(lost_at),
+        frames=frames,
+        target_gap=gaps[0],
+        image_gap=gaps[1],
+        exact_image_gap=gaps[2],
+        verdict=verdict(*gaps),
+    )
+
+
+def _estimate(columns: Mapping[str, np.ndarray], joints: tuple[str, ...]) -> tuple[Any, Any]:
+    missing = [f"est_{n}" for n in joints if f"est_{n}" not in columns]
+    if missing:
+        raise ExperimentError(f"diagnose: frames.csv lacks the columns {missing[:3]}")
+    pose = [columns[f"est_{lab}"] for lab in POSE_LABELS if f"est_{lab}" in columns]
+    return np.stack([columns[f"est_{n}"] for n in joints], 1), np.stack(pose, 1)
+
+
+def diagnose_run_folder(folder: str | Path, lost_at: int, seed: int) -> LossDiagnosis:
+    """:func:`diagnose_loss` for one finished sweep run (``runs/<key>/`` of ``handsmc
+    sweep``: its ``config.yaml`` and ``frames.csv``).
+
+    Raises
+    ------
+    ExperimentError
+        A file is missing or is not a single-method run's.
+    """
+    folder = Path(folder)
+    for name in ("config.yaml", "frames.csv"):
+        if not (folder / name).is_file():
+            raise ExperimentError(f"diagnose: {folder / name} does not exist")
+    config = load_config(folder / "config.yaml")
+    if len(config.methods) != 1:
+        raise ExperimentError(
+            f"diagnose: {folder / 'config.yaml'} has {len(config.methods)} methods, not one run's"
+        )
+    scene = cached_scene(config)
+    columns = parse_csv((folder / "frames.csv").read_text())
+    angles, pose = _estimate(columns, tuple(scene.joint_names))
+    return diagnose_loss(config, config.methods[0].name, seed, angles, pose, lost_at, scene)

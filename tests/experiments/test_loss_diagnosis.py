@@ -1,0 +1,95 @@
+"""experiments.loss_diagnosis: the target at the truth against a lost run's estimate."""
+
+import numpy as np
+import pytest
+
+from experiments.errors import ExperimentError
+from experiments.loading import load_config
+from experiments.loss_diagnosis import diagnose_loss, diagnose_run_folder, verdict
+from experiments.scene import build_scene
+from experiments.sweep import run_sweep
+
+QUIET = ["output.plots=false", "output.animation=false", "metrics.lost_run=3"]
+
+
+def _truth(scene):
+    return scene.sequence.truth_angles.copy(), scene.sequence.truth_pose.copy()
+
+
+def test_the_truth_against_itself_has_no_gap(tiny_dir):
+    cfg = load_config(tiny_dir / "tiny.yaml", QUIET)
+    scene = build_scene(cfg)
+    d = diagnose_loss(cfg, "cond", 0, *_truth(scene), lost_at=1, scene=scene)
+    assert d.frames.tolist() == [1, 2, 3]
+    for gap in (d.target_gap, d.image_gap, d.exact_image_gap, d.prior_gap):
+        np.testing.assert_array_equal(gap, 0.0)
+
+
+def test_an_estimate_shifted_off_the_hand_is_a_search_failure(tiny_dir):
+    cfg = load_config(tiny_dir / "tiny.yaml", QUIET)
+    scene = build_scene(cfg)
+    angles, pose = _truth(scene)
+    pose[:, 0] += 25.0  # the whole hand a third of its length to the side
+    d = diagnose_loss(cfg, "cond", 0, angles, pose, lost_at=0, scene=scene)
+    assert np.all(d.target_gap > 0) and d.verdict == "search"
+    # joint space, no potentials: the image terms are the whole target, exactly
+    np.testing.assert_array_equal(d.image_gap, d.target_gap)
+    np.testing.assert_array_equal(d.exact_image_gap, d.image_gap)
+
+
+def test_the_prior_moves_the_target_and_not_the_image_terms(tiny_dir):
+    base = load_config(tiny_dir / "tiny.yaml", QUIET)
+    scene = build_scene(base)
+    angles, pose = _truth(scene)
+    angles[:, 4] += 30.0  # index MCP: a different, still anatomical-looking finger
+    plain = diagnose_loss(base, "cond", 0, angles, pose, lost_at=0, scene=scene)
+    cfg = load_config(
+        tiny_dir / "tiny.yaml", [*QUIET, "methods.cond.likelihood.params.natural_prior=50"]
+    )
+    strong = diagnose_loss(cfg, "cond", 0, angles, pose, lost_at=0, scene=scene)
+    np.testing.assert_allclose(strong.image_gap, plain.image_gap, rtol=1e-12)
+    np.testing.assert_array_equal(plain.prior_gap, 0.0)
+    assert np.all(strong.prior_gap != 0.0)
+    np.testing.assert_allclose(strong.target_gap, strong.image_gap + strong.prior_gap)
+
+
+def test_the_configuration_space_scores_the_projected_truth(tiny_dir):
+    cfg = load_config(tiny_dir / "tiny.yaml", QUIET)
+    scene = build_scene(cfg)
+    angles, pose = _truth(scene)
+    angles[:, 8] += 20.0
+    d = diagnose_loss(cfg, "man", 0, angles, pose, lost_at=0, scene=scene)
+    # the estimate is projected too, but the truth's projection is not the exact truth
+    assert not np.allclose(d.image_gap, d.exact_image_gap)
+
+
+def test_verdicts_follow_the_medians():
+    pos, neg = np.array([2.0, 3.0, -1.0]), np.array([-2.0, -3.0, 1.0])
+    assert verdict(pos, neg, neg) == "search"
+    assert verdict(neg, pos, neg) == "prior"
+    assert verdict(neg, neg, pos) == "representation"
+    assert verdict(neg, neg, neg) == "image"
+    assert verdict(np.zeros(2), np.zeros(2), np.zeros(2)) == "image"  # ties are not wins
+
+
+def test_bad_input_is_named(tiny_dir, tmp_path):
+    cfg = load_config(tiny_dir / "tiny.yaml", QUIET)
+    scene = build_scene(cfg)
+    with pytest.raises(ExperimentError, match="no method 'nope'"):
+        diagnose_loss(cfg, "nope", 0, *_truth(scene), lost_at=0, scene=scene)
+    with pytest.raises(ExperimentError, match="lost_at 9 outside the 5 frames"):
+        diagnose_loss(cfg, "cond", 0, *_truth(scene), lost_at=9, scene=scene)
+    with pytest.raises(ExperimentError, match="config.yaml does not exist"):
+        diagnose_run_folder(tmp_path / "missing", 0, 0)
+
+
+def test_a_sweep_runs_folder_is_diagnosed_from_its_files(tiny_dir, tmp_path):
+    cfg = load_config(tiny_dir / "tiny.yaml", [*QUIET, "seeds=[0]"])
+    res = run_sweep(cfg, tmp_path / "sw", [{"method": ["cond"]}], workers=1, progress=False)
+    (record,) = res.records
+    d = diagnose_run_folder(tmp_path / "sw" / "runs" / record.key, lost_at=1, seed=0)
+    assert (d.method, d.sequence, d.frames.tolist()) == ("cond", "motion", [1, 2, 3])
+    # the estimate read back from frames.csv is the run's own: recomputed from the record
+    frames = record.frames
+    direct = diagnose_loss(cfg, "cond", 0, frames.estimate_angles, frames.estimate_pose, 1)
+    np.testing.assert_allclose(d.target_gap, direct.target_gap, rtol=1e-9)
