@@ -55,7 +55,7 @@ if str(ROOT) not in sys.path:
 from benchmarks.paper_comparison import write_docs as _write_section  # noqa: E402
 from experiments.io import write_json  # noqa: E402
 from experiments.loading import load_config  # noqa: E402
-from experiments.loss_diagnosis import VERDICTS, diagnose_run_folder  # noqa: E402
+from experiments.loss_diagnosis import diagnose_folder, format_diagnoses  # noqa: E402
 from experiments.records import RunOutcome, RunRecord  # noqa: E402
 from experiments.report import format_table, method_summaries  # noqa: E402
 from experiments.shared_data import display_path, shared_data_dir  # noqa: E402
@@ -156,29 +156,12 @@ def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str])
 
 
 def diagnose(records: list[RunRecord], out: Path, methods: list[str]) -> list[dict[str, Any]]:
-    """:func:`experiments.loss_diagnosis.diagnose_run_folder` for the lost runs of ``methods``."""
+    """:func:`experiments.loss_diagnosis.diagnose_folder` for the lost runs of ``methods``."""
     found = []
     for r in sorted(records, key=lambda r: (r.method, r.sequence["name"], r.seed)):
-        lost = r.summary.lost_at_frame
-        if r.method in methods and lost is not None:
-            found.append(diagnose_run_folder(out / "runs" / r.key, int(lost), r.seed).summary())
+        if r.method in methods and r.summary.lost_at_frame is not None:
+            found += [d.summary() for d in diagnose_folder(out / "runs" / r.key)]
     return found
-
-
-def diagnosis_table(rows: list[dict[str, Any]]) -> str:
-    """Markdown: one row per diagnosed lost run, then the verdicts' counts."""
-    lines = ["| method | recording | seed | lost at | target | image terms | prior | "
-             "image, exact truth | verdict |", "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    for d in rows:
-        lines.append(
-            f"| {d['method']} | {d['sequence']} | {d['seed']} | {d['lost_at']} | "
-            f"{d['median_target_gap']:+.1f} | {d['median_image_gap']:+.1f} | "
-            f"{d['median_prior_gap']:+.1f} | {d['median_exact_image_gap']:+.1f} | "
-            f"{d['verdict']} |"
-        )
-    counts = {v: sum(d["verdict"] == v for d in rows) for v in VERDICTS}
-    tail = ", ".join(f"{v} {n}" for v, n in counts.items())
-    return "\n".join(lines) + f"\n\nVerdicts: {tail}.\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -254,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     if diagnosis:
         print("Lost runs: the per-frame target at the truth minus at the estimate (nats, "
               "median over the loss's frames)")  # fmt: skip
-        print(diagnosis_table(diagnosis), end="")
+        print(format_diagnoses(diagnosis), end="")
     if failed:
         print(f"{len(failed)} runs failed, e.g. {failed[0].error}")
     wall = time.perf_counter() - t0
@@ -295,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
                 "missed it; `prior` the image prefers the truth and the potentials outweigh "
                 "it; `representation` only the exact truth beats the estimate on the image; "
                 "`image` the image terms prefer the wrong pose even over the exact truth.",
-                "", diagnosis_table(diagnosis).rstrip("\n")]),
+                "", format_diagnoses(diagnosis).rstrip("\n")]),
         ])  # fmt: skip
         print(f"wrote {_write_section(args.docs, section, BEGIN, END)} and {img}")
     return 1 if failed else 0

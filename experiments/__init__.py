@@ -9,7 +9,8 @@ Examples
 
 Then ``experiments.run_experiment(cfg, "out")`` writes the run folder (see
 :mod:`experiments.experiment`), and ``experiments.run_sweep(cfg, "sweep", {"n_particles":
-[50, 100]})`` a resumable sweep (see :mod:`experiments.sweep`).
+[50, 100]})`` a resumable sweep (see :mod:`experiments.sweep`);
+``experiments.diagnose_loss`` tells why a lost run was lost (:mod:`experiments.loss_diagnosis`).
 """
 
 from experiments.config import ExperimentConfig, MethodConfig, PluginSpec, SequenceConfig
@@ -22,6 +23,7 @@ from experiments.loading import (
     load_config,
     select_methods,
 )
+from experiments.loss_diagnosis import LossDiagnosis, diagnose_loss
 from experiments.metrics import (
     fingertip_error_px,
     joint_angle_error_deg,
@@ -40,6 +42,7 @@ __all__ = [
     "ExperimentError",
     "ExperimentResult",
     "FrameSequence",
+    "LossDiagnosis",
     "MethodConfig",
     "PluginSpec",
     "Registry",
@@ -54,6 +57,7 @@ __all__ = [
     "config_hash",
     "build_scene",
     "default_registry",
+    "diagnose_loss",
     "dump_config",
     "expand_runs",
     "fingertip_error_px",

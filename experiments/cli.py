@@ -12,6 +12,9 @@ Commands
     the product of methods x grid values x seeds, resumable, on a process pool or Dask.
 ``handsmc validate CONFIG [--set ...]``
     check a file (and that its sequence exists and parses) and print the resolved config.
+``handsmc diagnose FOLDER [--methods a,b]``
+    why each lost run of a ``handsmc run`` folder (or one sweep run) was lost: the target at
+    the truth against the estimate (:mod:`experiments.loss_diagnosis`).
 ``handsmc plugins``
     list the registered plug-ins and their parameters.
 ``handsmc learn``, ``handsmc render``, ``handsmc export-trajectories``
@@ -33,6 +36,7 @@ from experiments.errors import ExperimentError
 from experiments.experiment import ExperimentResult, run_experiment
 from experiments.io import read_json
 from experiments.loading import config_hash, dump_config, load_config, select_methods
+from experiments.loss_diagnosis import diagnose_folder, format_diagnoses
 from experiments.records import RunFailure
 from experiments.registry import default_registry
 from experiments.report import format_table
@@ -114,6 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="validate a config and print it fully resolved")
     _add_config_args(p)
+
+    p = sub.add_parser("diagnose", help="why the lost runs of an output folder were lost")
+    p.add_argument("folder", help="a handsmc run folder, or runs/<key> of a sweep")
+    p.add_argument("--methods", default=None, help="comma-separated subset of the methods")
 
     sub.add_parser("plugins", help="list registered plug-ins and their parameters")
 
@@ -229,6 +237,21 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    found = diagnose_folder(args.folder, _methods(args.methods))
+    if not found:
+        print(f"no lost runs in {args.folder}")
+        return 0
+    print("The per-frame target at the truth minus at the estimate (nats, median over the "
+          "frames that define the loss; positive: the truth scores higher):")  # fmt: skip
+    print(format_diagnoses(found), end="")
+    print("search: the sampler missed a truth the target prefers; prior: the potentials "
+          "outweigh an image that prefers the truth; representation: only the exact truth "
+          "beats the estimate on the image; image: the image terms prefer the wrong "
+          "pose.")  # fmt: skip
+    return 0
+
+
 def _cmd_plugins(args: argparse.Namespace) -> int:
     for role, rows in default_registry().describe().items():
         print(f"{role}:")
@@ -273,6 +296,7 @@ _COMMANDS = {
     "demo": _cmd_demo,
     "sweep": _cmd_sweep,
     "validate": _cmd_validate,
+    "diagnose": _cmd_diagnose,
     "plugins": _cmd_plugins,
     "learn": _cmd_learn,
     "render": _cmd_render,

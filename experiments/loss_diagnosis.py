@@ -32,7 +32,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -43,11 +43,19 @@ from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
 from experiments.io import parse_csv
 from experiments.loading import load_config
+from experiments.metrics import lost_at_frame
 from experiments.records import POSE_LABELS
 from experiments.runner import build_likelihood
 from experiments.scene import Scene, cached_scene
 
-__all__ = ["LossDiagnosis", "VERDICTS", "diagnose_loss", "diagnose_run_folder", "verdict"]
+__all__ = [
+    "LossDiagnosis",
+    "VERDICTS",
+    "diagnose_folder",
+    "diagnose_loss",
+    "format_diagnoses",
+    "verdict",
+]
 
 #: The verdicts, in the order :func:`verdict` tests them.
 VERDICTS = ("search", "prior", "representation", "image")
@@ -196,33 +204,85 @@ def diagnose_loss(
     )
 
 
-def _estimate(columns: Mapping[str, np.ndarray], joints: tuple[str, ...]) -> tuple[Any, Any]:
-    missing = [f"est_{n}" for n in joints if f"est_{n}" not in columns]
-    if missing:
-        raise ExperimentError(f"diagnose: frames.csv lacks the columns {missing[:3]}")
+def _estimate(columns: Mapping[str, np.ndarray], joints: tuple[str, ...], path: Path) -> Any:
+    missing = [f"est_{n}" for n in (*joints, "tx") if f"est_{n}" not in columns]
+    if missing or "tip_error_px" not in columns:
+        raise ExperimentError(
+            f"diagnose: {path} lacks the columns {(missing or ['tip_error_px'])[:3]}"
+        )
     pose = [columns[f"est_{lab}"] for lab in POSE_LABELS if f"est_{lab}" in columns]
     return np.stack([columns[f"est_{n}"] for n in joints], 1), np.stack(pose, 1)
 
 
-def diagnose_run_folder(folder: str | Path, lost_at: int, seed: int) -> LossDiagnosis:
-    """:func:`diagnose_loss` for one finished sweep run (``runs/<key>/`` of ``handsmc
-    sweep``: its ``config.yaml`` and ``frames.csv``).
+def diagnose_folder(
+    folder: str | Path, methods: Sequence[str] | None = None
+) -> list[LossDiagnosis]:
+    """Diagnose every lost run in an output folder.
+
+    Either a ``handsmc run`` folder (``config.yaml``, ``<method>/frames.csv`` with a
+    ``seed`` column) or one run of a ``handsmc sweep`` (``runs/<key>/``: a one-method
+    ``config.yaml`` and its ``frames.csv``). A run is lost where its fingertip errors stay
+    above the config's threshold (:func:`experiments.metrics.lost_at_frame`), as the report
+    says.
+
+    Parameters
+    ----------
+    folder
+        The output folder.
+    methods
+        Only these methods (default: all in the config).
 
     Raises
     ------
     ExperimentError
-        A file is missing or is not a single-method run's.
+        A file is missing or lacks the estimate's columns, or a method is not in the config.
     """
     folder = Path(folder)
-    for name in ("config.yaml", "frames.csv"):
-        if not (folder / name).is_file():
-            raise ExperimentError(f"diagnose: {folder / name} does not exist")
+    if not (folder / "config.yaml").is_file():
+        raise ExperimentError(f"diagnose: {folder / 'config.yaml'} does not exist")
     config = load_config(folder / "config.yaml")
-    if len(config.methods) != 1:
-        raise ExperimentError(
-            f"diagnose: {folder / 'config.yaml'} has {len(config.methods)} methods, not one run's"
-        )
+    names = [m.name for m in config.methods]
+    unknown = [m for m in methods or () if m not in names]
+    if unknown:
+        raise ExperimentError(f"diagnose: no method {unknown[0]!r} in {folder / 'config.yaml'}")
     scene = cached_scene(config)
-    columns = parse_csv((folder / "frames.csv").read_text())
-    angles, pose = _estimate(columns, tuple(scene.joint_names))
-    return diagnose_loss(config, config.methods[0].name, seed, angles, pose, lost_at, scene)
+    info = scene.sequence_info(config)
+    out = []
+    for name in methods or names:
+        path = folder / name / "frames.csv"
+        if not path.is_file() and len(names) == 1:
+            path = folder / "frames.csv"
+        if not path.is_file():
+            raise ExperimentError(f"diagnose: {path} does not exist")
+        columns = parse_csv(path.read_text())
+        angles, pose = _estimate(columns, tuple(scene.joint_names), path)
+        seeds = columns["seed"].astype(int) if "seed" in columns else np.full(len(angles), -1)
+        for seed in dict.fromkeys(seeds.tolist()):
+            rows = seeds == seed
+            lost = lost_at_frame(
+                columns["tip_error_px"][rows], info["threshold_px"], config.metrics.lost_run
+            )
+            if lost is not None:
+                seed = config.seeds[0] if seed == -1 else seed
+                out.append(diagnose_loss(config, name, seed, angles[rows], pose[rows], lost, scene))
+    return out
+
+
+def format_diagnoses(rows: Sequence[LossDiagnosis | Mapping[str, Any]]) -> str:
+    """Markdown: one row per diagnosed run (a :class:`LossDiagnosis` or its
+    :meth:`~LossDiagnosis.summary`), then the verdicts' counts."""
+    lines = [
+        "| method | sequence | seed | lost at | target | image terms | prior "
+        "| image, exact truth | verdict |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    rows = [r.summary() if isinstance(r, LossDiagnosis) else r for r in rows]
+    for d in rows:
+        lines.append(
+            f"| {d['method']} | {d['sequence']} | {d['seed']} | {d['lost_at']} | "
+            f"{d['median_target_gap']:+.1f} | {d['median_image_gap']:+.1f} | "
+            f"{d['median_prior_gap']:+.1f} | {d['median_exact_image_gap']:+.1f} | "
+            f"{d['verdict']} |"
+        )
+    counts = ", ".join(f"{v} {sum(d['verdict'] == v for d in rows)}" for v in VERDICTS)
+    return "\n".join(lines) + f"\n\nVerdicts: {counts}.\n"

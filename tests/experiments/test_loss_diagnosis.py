@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from experiments.cli import main
 from experiments.errors import ExperimentError
+from experiments.experiment import run_experiment
 from experiments.loading import load_config
-from experiments.loss_diagnosis import diagnose_loss, diagnose_run_folder, verdict
+from experiments.loss_diagnosis import diagnose_folder, diagnose_loss, format_diagnoses, verdict
 from experiments.scene import build_scene
 from experiments.sweep import run_sweep
 
@@ -80,16 +82,54 @@ def test_bad_input_is_named(tiny_dir, tmp_path):
     with pytest.raises(ExperimentError, match="lost_at 9 outside the 5 frames"):
         diagnose_loss(cfg, "cond", 0, *_truth(scene), lost_at=9, scene=scene)
     with pytest.raises(ExperimentError, match="config.yaml does not exist"):
-        diagnose_run_folder(tmp_path / "missing", 0, 0)
+        diagnose_folder(tmp_path / "missing")
 
 
-def test_a_sweep_runs_folder_is_diagnosed_from_its_files(tiny_dir, tmp_path):
-    cfg = load_config(tiny_dir / "tiny.yaml", [*QUIET, "seeds=[0]"])
+# a loss threshold no estimate meets: every run is lost at frame 0
+LOSE = [*QUIET, "metrics.lost_fraction=0.0001", "metrics.lost_run=2", "seeds=[0, 1]"]
+
+
+def test_a_run_folder_is_diagnosed_per_method_and_seed(tiny_dir, tmp_path, capsys):
+    cfg = load_config(tiny_dir / "tiny.yaml", LOSE)
+    res = run_experiment(cfg, tmp_path / "out", progress=False)
+    found = diagnose_folder(tmp_path / "out")
+    assert [(d.method, d.seed, d.lost_at) for d in found] == [
+        ("cond", 0, 0), ("cond", 1, 0), ("man", 0, 0), ("man", 1, 0),
+    ]  # fmt: skip
+    # the estimate read back from frames.csv is the run's own
+    (rec,) = [r for r in res.records if (r.method, r.seed) == ("man", 1)]
+    f = rec.frames
+    direct = diagnose_loss(cfg, "man", 1, f.estimate_angles, f.estimate_pose, 0)
+    np.testing.assert_allclose(found[3].target_gap, direct.target_gap, rtol=1e-9)
+    assert [d.method for d in diagnose_folder(tmp_path / "out", ["cond"])] == ["cond", "cond"]
+    assert main(["diagnose", str(tmp_path / "out"), "--methods", "man"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("| man | motion |") == 2 and "Verdicts:" in printed
+    assert printed.count("\n| ") == 3  # the header and the two runs
+    with pytest.raises(ExperimentError, match="no method 'nope'"):
+        diagnose_folder(tmp_path / "out", ["nope"])
+    (tmp_path / "out" / "man" / "frames.csv").unlink()
+    assert main(["diagnose", str(tmp_path / "out")]) == 2
+    assert "man/frames.csv does not exist" in capsys.readouterr().err
+
+
+def test_a_run_that_holds_has_nothing_to_diagnose(tiny_dir, tmp_path, capsys):
+    # 5 frames cannot hold the 10 bad frames in a row that a loss needs
+    cfg = load_config(tiny_dir / "tiny.yaml", [*QUIET, "metrics.lost_run=10"])
+    run_experiment(cfg, tmp_path / "out", progress=False)
+    assert diagnose_folder(tmp_path / "out") == []
+    assert main(["diagnose", str(tmp_path / "out")]) == 0
+    assert "no lost runs" in capsys.readouterr().out
+
+
+def test_a_sweep_run_folder_is_diagnosed_from_its_files(tiny_dir, tmp_path):
+    cfg = load_config(tiny_dir / "tiny.yaml", LOSE)
     res = run_sweep(cfg, tmp_path / "sw", [{"method": ["cond"]}], workers=1, progress=False)
-    (record,) = res.records
-    d = diagnose_run_folder(tmp_path / "sw" / "runs" / record.key, lost_at=1, seed=0)
-    assert (d.method, d.sequence, d.frames.tolist()) == ("cond", "motion", [1, 2, 3])
-    # the estimate read back from frames.csv is the run's own: recomputed from the record
-    frames = record.frames
-    direct = diagnose_loss(cfg, "cond", 0, frames.estimate_angles, frames.estimate_pose, 1)
-    np.testing.assert_allclose(d.target_gap, direct.target_gap, rtol=1e-9)
+    found = []
+    for record in res.records:
+        (d,) = diagnose_folder(tmp_path / "sw" / "runs" / record.key)
+        assert (d.method, d.seed, d.sequence) == ("cond", record.seed, "motion")
+        found.append(d)
+    table = format_diagnoses(found)  # LossDiagnosis objects or their summaries alike
+    assert table == format_diagnoses([d.summary() for d in found])
+    assert "| cond | motion | 0 | 0 |" in table and "| cond | motion | 1 | 0 |" in table
