@@ -13,7 +13,7 @@ Commands
 ``handsmc validate CONFIG [--set ...]``
     check a file (and that its sequence exists and parses) and print the resolved config.
 ``handsmc diagnose FOLDER [--methods a,b]``
-    why each lost run of a ``handsmc run`` folder (or one sweep run) was lost: the target at
+    why each lost run of a ``handsmc run`` or ``sweep`` folder was lost: the target at
     the truth against the estimate (:mod:`experiments.loss_diagnosis`).
 ``handsmc plugins``
     list the registered plug-ins and their parameters.
@@ -120,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(p)
 
     p = sub.add_parser("diagnose", help="why the lost runs of an output folder were lost")
-    p.add_argument("folder", help="a handsmc run folder, or runs/<key> of a sweep")
+    p.add_argument("folder", help="a handsmc run or sweep folder, or one sweep run (runs/<key>)")
     p.add_argument("--methods", default=None, help="comma-separated subset of the methods")
 
     sub.add_parser("plugins", help="list registered plug-ins and their parameters")

@@ -219,11 +219,11 @@ def diagnose_folder(
 ) -> list[LossDiagnosis]:
     """Diagnose every lost run in an output folder.
 
-    Either a ``handsmc run`` folder (``config.yaml``, ``<method>/frames.csv`` with a
-    ``seed`` column) or one run of a ``handsmc sweep`` (``runs/<key>/``: a one-method
-    ``config.yaml`` and its ``frames.csv``). A run is lost where its fingertip errors stay
-    above the config's threshold (:func:`experiments.metrics.lost_at_frame`), as the report
-    says.
+    A ``handsmc run`` folder (``config.yaml``, ``<method>/frames.csv`` with a ``seed``
+    column), one run of a ``handsmc sweep`` (``runs/<key>/``: a one-method ``config.yaml``
+    and its ``frames.csv``) or a whole sweep folder (its ``runs/``, in key order). A run is
+    lost where its fingertip errors stay above the config's threshold
+    (:func:`experiments.metrics.lost_at_frame`), as the report says.
 
     Parameters
     ----------
@@ -238,6 +238,14 @@ def diagnose_folder(
         A file is missing or lacks the estimate's columns, or a method is not in the config.
     """
     folder = Path(folder)
+    runs = folder / "runs"
+    if not (folder / "config.yaml").is_file() and runs.is_dir():  # a sweep folder
+        out = []
+        for run in sorted(p.parent for p in runs.glob("*/config.yaml")):
+            name = load_config(run / "config.yaml").methods[0].name
+            if (run / "frames.csv").is_file() and (not methods or name in methods):
+                out += diagnose_folder(run)
+        return out
     if not (folder / "config.yaml").is_file():
         raise ExperimentError(f"diagnose: {folder / 'config.yaml'} does not exist")
     config = load_config(folder / "config.yaml")

@@ -47,6 +47,11 @@ RANKING = (
 
 #: Where the documentation explains why trackers lose the hand.
 WHY_PAGE = "the Results page of the documentation (docs/results.md, section 'Why')"
+#: How to ask why a run was lost (experiments.loss_diagnosis).
+DIAGNOSE_HINT = (
+    "`handsmc diagnose` on this folder tells, per lost run, whether the search or the target "
+    "failed"
+)
 
 
 def _fmt(v: Any, spec: str = ".2f", pct: bool = False) -> str:
@@ -182,13 +187,13 @@ def describe_outcomes(
             lines.append(
                 "**Every method lost the track**"
                 + (f" (all by frame {int(last)})." if last is not None else ".")
-                + f" Why this happens is explained on {WHY_PAGE}."
+                + f" Why this happens is explained on {WHY_PAGE}; {DIAGNOSE_HINT}."
             )
         elif lost_at:
             lost_txt = ", ".join(f"{n} (frame {int(f)})" for n, f in lost_at.items())
             lines.append(
                 f"**Held the track:** {', '.join(held)}. **Lost it:** {lost_txt}. "
-                f"Why trackers lose the hand: {WHY_PAGE}."
+                f"Why trackers lose the hand: {WHY_PAGE}; {DIAGNOSE_HINT}."
             )
         else:
             lines.append(f"**Every method held the track:** {', '.join(held)}.")
