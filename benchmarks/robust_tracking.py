@@ -182,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per recording (>= 3 for docs)")
     ap.add_argument("--docs", type=Path, default=ROOT / "docs")
     ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
-    ap.add_argument("--diagnose", default="recommended",
-                    help="comma-separated methods whose lost runs are diagnosed ('': none)")
+    ap.add_argument("--diagnose", default=None,
+                    help="comma-separated methods whose lost runs are diagnosed ('': none; "
+                         "default: recommended, where it runs)")  # fmt: skip
     ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
                     help="config override passed to every run (repeatable)")
     args = ap.parse_args(argv)
@@ -232,7 +233,13 @@ def main(argv: list[str] | None = None) -> int:
     for m, a in table.items():
         print(f"{m}: min tracked over recordings {a['min_tracked_fraction']}, "
               f"tip error {a['tip_error_hl']} of the hand length")  # fmt: skip
-    diag_methods = [m.strip() for m in args.diagnose.split(",") if m.strip()]
+    if args.diagnose is None:  # the default: recommended, where it ran
+        diag_methods = [m for m in ("recommended",) if m in summaries]
+    else:
+        diag_methods = [m.strip() for m in args.diagnose.split(",") if m.strip()]
+    unknown = [m for m in diag_methods if m not in summaries]
+    if unknown:
+        raise SystemExit(f"--diagnose: no method {unknown[0]!r} ran; ran: {', '.join(summaries)}")
     diagnosis = diagnose(ok, out, diag_methods)
     if diagnosis:
         print("Lost runs: the per-frame target at the truth minus at the estimate (nats, "

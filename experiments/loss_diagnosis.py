@@ -240,9 +240,13 @@ def diagnose_folder(
     folder = Path(folder)
     runs = folder / "runs"
     if not (folder / "config.yaml").is_file() and runs.is_dir():  # a sweep folder
+        found = {run: load_config(run / "config.yaml").methods[0].name
+                 for run in sorted(p.parent for p in runs.glob("*/config.yaml"))}  # fmt: skip
+        unknown = sorted(set(methods or ()) - set(found.values()))
+        if unknown:
+            raise ExperimentError(f"diagnose: no run of method {unknown[0]!r} in {runs}")
         out = []
-        for run in sorted(p.parent for p in runs.glob("*/config.yaml")):
-            name = load_config(run / "config.yaml").methods[0].name
+        for run, name in found.items():
             if (run / "frames.csv").is_file() and (not methods or name in methods):
                 out += diagnose_folder(run)
         return out

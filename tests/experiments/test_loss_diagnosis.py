@@ -134,7 +134,8 @@ def test_a_sweep_run_folder_is_diagnosed_from_its_files(tiny_dir, tmp_path):
     keys = sorted(r.key for r in res.records)
     whole = diagnose_folder(tmp_path / "sw")
     assert [d.seed for d in whole] == [r.seed for k in keys for r in res.records if r.key == k]
-    assert diagnose_folder(tmp_path / "sw", ["man"]) == []
+    with pytest.raises(ExperimentError, match="no run of method 'man'"):
+        diagnose_folder(tmp_path / "sw", ["man"])
     table = format_diagnoses(found)  # LossDiagnosis objects or their summaries alike
     assert table == format_diagnoses([d.summary() for d in found])
     assert "| cond | motion | 0 | 0 |" in table and "| cond | motion | 1 | 0 |" in table
