@@ -11,7 +11,8 @@ generated section of ``docs/results.md``:
   and partial likelihoods counted, are the budget the methods are compared at);
 * per recording, each method's tracked fraction (mean over seeds) and its lost runs;
 * ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame;
-* why each lost run of ``--diagnose`` (default ``recommended``) was lost
+* why each lost run of ``--diagnose`` (default: ``recommended`` and ``partitioned_20d``, the
+  best trackers in the configuration and the joint space) was lost
   (:mod:`experiments.loss_diagnosis`): over the ten frames that define the loss, the
   method's per-frame target at the truth against its estimate, and a verdict: ``search``
   (the truth scores higher: the sampler missed it), ``prior`` (the image terms prefer the
@@ -67,6 +68,8 @@ RECORDINGS = (
     "s6_harness_tied_t2", "s6_harness_untied_t2", "s6_scissors_t2", "s6_zip_tie_t1",
     "s7_harness_untied_t1", "s7_scissors_t1", "s7_screwdriver_t3", "s7_zip_tie_t2",
 )  # fmt: skip
+#: The methods whose lost runs are diagnosed by default.
+DIAGNOSED = ("recommended", "partitioned_20d")
 BEGIN = "<!-- BEGIN GENERATED: benchmarks/robust_tracking.py -->"
 END = "<!-- END GENERATED: benchmarks/robust_tracking.py -->"
 
@@ -184,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-docs", action="store_true", help="do not touch docs/")
     ap.add_argument("--diagnose", default=None,
                     help="comma-separated methods whose lost runs are diagnosed ('': none; "
-                         "default: recommended, where it runs)")  # fmt: skip
+                         "default: recommended and partitioned_20d, where they run)")  # fmt: skip
     ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
                     help="config override passed to every run (repeatable)")
     args = ap.parse_args(argv)
@@ -233,8 +236,8 @@ def main(argv: list[str] | None = None) -> int:
     for m, a in table.items():
         print(f"{m}: min tracked over recordings {a['min_tracked_fraction']}, "
               f"tip error {a['tip_error_hl']} of the hand length")  # fmt: skip
-    if args.diagnose is None:  # the default: recommended, where it ran
-        diag_methods = [m for m in ("recommended",) if m in summaries]
+    if args.diagnose is None:  # the default: the best tracker of each space, where they ran
+        diag_methods = [m for m in DIAGNOSED if m in summaries]
     else:
         diag_methods = [m.strip() for m in args.diagnose.split(",") if m.strip()]
     unknown = [m for m in diag_methods if m not in summaries]
