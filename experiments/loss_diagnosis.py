@@ -44,7 +44,7 @@ from experiments.errors import ExperimentError
 from experiments.io import parse_csv
 from experiments.loading import load_config
 from experiments.metrics import lost_at_frame
-from experiments.records import POSE_LABELS
+from experiments.records import RunFrames
 from experiments.runner import build_likelihood
 from experiments.scene import Scene, cached_scene
 
@@ -204,14 +204,24 @@ def diagnose_loss(
     )
 
 
-def _estimate(columns: Mapping[str, np.ndarray], joints: tuple[str, ...], path: Path) -> Any:
-    missing = [f"est_{n}" for n in (*joints, "tx") if f"est_{n}" not in columns]
-    if missing or "tip_error_px" not in columns:
-        raise ExperimentError(
-            f"diagnose: {path} lacks the columns {(missing or ['tip_error_px'])[:3]}"
-        )
-    pose = [columns[f"est_{lab}"] for lab in POSE_LABELS if f"est_{lab}" in columns]
-    return np.stack([columns[f"est_{n}"] for n in joints], 1), np.stack(pose, 1)
+def _runs_of(path: Path, joints: tuple[str, ...]) -> dict[int, RunFrames]:
+    """The runs stacked in a ``frames.csv``, by seed (``-1``: a file without a seed column)."""
+    columns = parse_csv(path.read_text())
+    seeds = columns["seed"].astype(int) if "seed" in columns else None
+    out = {}
+    for seed in [-1] if seeds is None else dict.fromkeys(seeds.tolist()):
+        rows = slice(None) if seeds is None else seeds == seed
+        try:
+            frames = RunFrames.from_columns({k: v[rows] for k, v in columns.items()})
+        except KeyError as err:
+            raise ExperimentError(f"diagnose: {path} lacks the column {err}") from None
+        if frames.joint_names != joints:
+            raise ExperimentError(
+                f"diagnose: {path} estimates the joints {frames.joint_names[:3]}..., the "
+                f"config's object has {joints[:3]}..."
+            )
+        out[seed] = frames
+    return out
 
 
 def diagnose_folder(
@@ -266,17 +276,13 @@ def diagnose_folder(
             path = folder / "frames.csv"
         if not path.is_file():
             raise ExperimentError(f"diagnose: {path} does not exist")
-        columns = parse_csv(path.read_text())
-        angles, pose = _estimate(columns, tuple(scene.joint_names), path)
-        seeds = columns["seed"].astype(int) if "seed" in columns else np.full(len(angles), -1)
-        for seed in dict.fromkeys(seeds.tolist()):
-            rows = seeds == seed
-            lost = lost_at_frame(
-                columns["tip_error_px"][rows], info["threshold_px"], config.metrics.lost_run
-            )
+        for seed, run in _runs_of(path, tuple(scene.joint_names)).items():
+            lost = lost_at_frame(run.tip_error, info["threshold_px"], config.metrics.lost_run)
             if lost is not None:
                 seed = config.seeds[0] if seed == -1 else seed
-                out.append(diagnose_loss(config, name, seed, angles[rows], pose[rows], lost, scene))
+                out.append(diagnose_loss(
+                    config, name, seed, run.estimate_angles, run.estimate_pose, lost, scene
+                ))  # fmt: skip
     return out
 
 

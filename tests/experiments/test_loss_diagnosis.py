@@ -108,8 +108,15 @@ def test_a_run_folder_is_diagnosed_per_method_and_seed(tiny_dir, tmp_path, capsy
     assert printed.count("\n| ") == 3  # the header and the two runs
     with pytest.raises(ExperimentError, match="no method 'nope'"):
         diagnose_folder(tmp_path / "out", ["nope"])
+    cond = tmp_path / "out" / "cond" / "frames.csv"
+    header, *rows = cond.read_text().splitlines()
+    cut = header.split(",").index("tip_error_px")
+    cond.write_text("\n".join(",".join(r.split(",")[:cut] + r.split(",")[cut + 1 :])
+                              for r in [header, *rows]) + "\n")  # fmt: skip
+    with pytest.raises(ExperimentError, match="cond/frames.csv lacks the column 'tip_error_px'"):
+        diagnose_folder(tmp_path / "out", ["cond"])
     (tmp_path / "out" / "man" / "frames.csv").unlink()
-    assert main(["diagnose", str(tmp_path / "out")]) == 2
+    assert main(["diagnose", str(tmp_path / "out"), "--methods", "man"]) == 2
     assert "man/frames.csv does not exist" in capsys.readouterr().err
 
 
