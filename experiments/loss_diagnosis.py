@@ -32,6 +32,7 @@ Examples
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -46,7 +47,7 @@ from experiments.loading import load_config
 from experiments.metrics import lost_at_frame
 from experiments.records import RunFrames
 from experiments.runner import build_likelihood
-from experiments.scene import Scene, cached_scene
+from experiments.scene import Scene, cached_scene, scene_key
 
 __all__ = [
     "LossDiagnosis",
@@ -204,7 +205,26 @@ def diagnose_loss(
     )
 
 
-def _runs_of(path: Path, joints: tuple[str, ...]) -> dict[int, RunFrames]:
+def _recorded_threshold(path: Path) -> float | None:
+    """The loss threshold (pixels) a run's ``result.json`` records, if it does."""
+    if not path.is_file():
+        return None
+    try:
+        value = json.loads(path.read_text()).get("sequence", {}).get("threshold_px")
+    except (ValueError, AttributeError):
+        return None
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def _check_joints(path: Path, frames: RunFrames, joints: tuple[str, ...]) -> None:
+    if frames.joint_names != joints:
+        raise ExperimentError(
+            f"diagnose: {path} estimates the joints {frames.joint_names[:3]}..., the "
+            f"config's object has {joints[:3]}..."
+        )
+
+
+def _runs_of(path: Path) -> dict[int, RunFrames]:
     """The runs stacked in a ``frames.csv``, by seed (``-1``: a file without a seed column)."""
     columns = parse_csv(path.read_text())
     seeds = columns["seed"].astype(int) if "seed" in columns else None
@@ -215,11 +235,6 @@ def _runs_of(path: Path, joints: tuple[str, ...]) -> dict[int, RunFrames]:
             frames = RunFrames.from_columns({k: v[rows] for k, v in columns.items()})
         except KeyError as err:
             raise ExperimentError(f"diagnose: {path} lacks the column {err}") from None
-        if frames.joint_names != joints:
-            raise ExperimentError(
-                f"diagnose: {path} estimates the joints {frames.joint_names[:3]}..., the "
-                f"config's object has {joints[:3]}..."
-            )
         out[seed] = frames
     return out
 
@@ -255,11 +270,12 @@ def diagnose_folder(
         unknown = sorted(set(methods or ()) - set(found.values()))
         if unknown:
             raise ExperimentError(f"diagnose: no run of method {unknown[0]!r} in {runs}")
-        out = []
-        for run, name in found.items():
-            if (run / "frames.csv").is_file() and (not methods or name in methods):
-                out += diagnose_folder(run)
-        return out
+        todo = [run for run, name in found.items()
+                if (run / "frames.csv").is_file() and (not methods or name in methods)]  # fmt: skip
+        # runs of one sequence in a row, so that each scene is rendered once
+        keys = {run: scene_key(load_config(run / "config.yaml")) for run in todo}
+        per_run = {run: diagnose_folder(run) for run in sorted(todo, key=lambda r: (keys[r], r))}
+        return [d for run in todo for d in per_run[run]]  # in key order, as documented
     if not (folder / "config.yaml").is_file():
         raise ExperimentError(f"diagnose: {folder / 'config.yaml'} does not exist")
     config = load_config(folder / "config.yaml")
@@ -267,8 +283,12 @@ def diagnose_folder(
     unknown = [m for m in methods or () if m not in names]
     if unknown:
         raise ExperimentError(f"diagnose: no method {unknown[0]!r} in {folder / 'config.yaml'}")
-    scene = cached_scene(config)
-    info = scene.sequence_info(config)
+    # the loss threshold as the run recorded it (a sweep run's result.json), so that runs
+    # that were not lost need no scene; else from the scene
+    threshold = _recorded_threshold(folder / "result.json")
+    scene = cached_scene(config) if threshold is None else None
+    if threshold is None:
+        threshold = scene.sequence_info(config)["threshold_px"]
     out = []
     for name in methods or names:
         path = folder / name / "frames.csv"
@@ -276,9 +296,11 @@ def diagnose_folder(
             path = folder / "frames.csv"
         if not path.is_file():
             raise ExperimentError(f"diagnose: {path} does not exist")
-        for seed, run in _runs_of(path, tuple(scene.joint_names)).items():
-            lost = lost_at_frame(run.tip_error, info["threshold_px"], config.metrics.lost_run)
+        for seed, run in _runs_of(path).items():
+            lost = lost_at_frame(run.tip_error, threshold, config.metrics.lost_run)
             if lost is not None:
+                scene = cached_scene(config) if scene is None else scene
+                _check_joints(path, run, tuple(scene.joint_names))
                 seed = config.seeds[0] if seed == -1 else seed
                 out.append(diagnose_loss(
                     config, name, seed, run.estimate_angles, run.estimate_pose, lost, scene

@@ -366,6 +366,7 @@ def _line_sum(flat, base, tap_off, tap_weight, n_taps, o):
 def edge_kernel(
     quads, occluded, links, lat_a, lat_b, fractions, step, n_orient, min_length, gain,
     log_table, stamp, generation, edges_padded, pad, tap_off, tap_weight, tap_n,
+    cell, claim, claim_base,
 ):  # fmt: skip
     """Per-link sums of ``log(1 + gain * response)`` and numbers of the visible points.
 
@@ -376,6 +377,11 @@ def edge_kernel(
     order, and ``log(1 + gain * response)`` is memoised in ``log_table (n_orient, H, W)``,
     entry ``i`` valid where ``stamp[i] == generation`` (``stamp`` uint16, same shape):
     hypotheses of one frame share most pixels.
+    With ``cell > 0`` (the exclusion principle) a point whose orientation and
+    ``cell``-pixel square were already claimed by an earlier point of the same hypothesis
+    (links in ``links`` order, then laterals, then samples) counts as not visible:
+    ``claim (n_orient, ceil(H / cell), ceil(W / cell))`` int64 holds ``claim_base + p + 1``
+    where hypothesis ``p`` claimed it (entries below ``claim_base + 1`` are free).
     Returns ``sums (N, L_sel)``, ``counts (N, L_sel)`` int64.
     """
     n, n_samples = quads.shape[0], fractions.shape[0]
@@ -405,6 +411,11 @@ def edge_kernel(
                     px, py, inside = _pixel((1.0 - f) * ax + f * bx, (1.0 - f) * ay + f * by, h, w)
                     if not inside:
                         continue
+                    if cell > 0:
+                        cy, cx = py // cell, px // cell
+                        if claim[o, cy, cx] == claim_base + p + 1:
+                            continue
+                        claim[o, cy, cx] = claim_base + p + 1
                     idx = (o * h + py) * w + px
                     if stamp_flat[idx] == generation:
                         value = log_flat[idx]
