@@ -12,7 +12,7 @@ Commands
     the product of methods x grid values x seeds, resumable, on a process pool or Dask.
 ``handsmc validate CONFIG [--set ...]``
     check a file (and that its sequence exists and parses) and print the resolved config.
-``handsmc diagnose FOLDER [--methods a,b]``
+``handsmc diagnose FOLDER [--methods a,b] [--set key=value ...]``
     why each lost run of a ``handsmc run`` or ``sweep`` folder was lost: the target at
     the truth against the estimate (:mod:`experiments.loss_diagnosis`).
 ``handsmc plugins``
@@ -122,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("diagnose", help="why the lost runs of an output folder were lost")
     p.add_argument("folder", help="a handsmc run or sweep folder, or one sweep run (runs/<key>)")
     p.add_argument("--methods", default=None, help="comma-separated subset of the methods")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="score the targets with a changed config, e.g. --set "
+                   "methods.*.likelihood.params.edge.exclusion=2 (repeatable)")  # fmt: skip
 
     sub.add_parser("plugins", help="list registered plug-ins and their parameters")
 
@@ -238,7 +241,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    found = diagnose_folder(args.folder, _methods(args.methods))
+    found = diagnose_folder(args.folder, _methods(args.methods), args.overrides)
     if not found:
         print(f"no lost runs in {args.folder}")
         return 0

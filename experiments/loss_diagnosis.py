@@ -159,8 +159,8 @@ def diagnose_loss(
     Raises
     ------
     ExperimentError
-        The method is not in the config, the sequence has no truth, or ``lost_at`` lies
-        outside the estimate.
+        The method is not in the config, its likelihood refuses its parameters, the sequence
+        has no truth, or ``lost_at`` lies outside the estimate.
     """
     found = [m for m in config.methods if m.name == method]
     if not found:
@@ -175,10 +175,13 @@ def diagnose_loss(
     if not 0 <= lost_at < len(angles):
         raise ExperimentError(f"diagnose: lost_at {lost_at} outside the {len(angles)} frames")
     frames = np.arange(lost_at, min(lost_at + config.metrics.lost_run, len(angles)))
-    own, space = build_likelihood(scene, spec)
-    exact, joint = (own, space) if space.kind == "joint" else build_likelihood(
-        scene, spec.model_copy(update={"state_space": "joint"})
-    )  # fmt: skip
+    try:
+        own, space = build_likelihood(scene, spec)
+        exact, joint = (own, space) if space.kind == "joint" else build_likelihood(
+            scene, spec.model_copy(update={"state_space": "joint"})
+        )  # fmt: skip
+    except (ValueError, TypeError, KeyError) as err:  # a plug-in refused its parameters
+        raise ExperimentError(f"diagnose: method {method!r}: {err}") from None
     gaps = np.empty((3, len(frames)))
     for t, obs in enumerate(seq.run_observations()):  # each frame with its own memo
         if t > frames[-1]:
@@ -240,7 +243,9 @@ def _runs_of(path: Path) -> dict[int, RunFrames]:
 
 
 def diagnose_folder(
-    folder: str | Path, methods: Sequence[str] | None = None
+    folder: str | Path,
+    methods: Sequence[str] | None = None,
+    overrides: Sequence[str | tuple[str, Any]] = (),
 ) -> list[LossDiagnosis]:
     """Diagnose every lost run in an output folder.
 
@@ -256,6 +261,12 @@ def diagnose_folder(
         The output folder.
     methods
         Only these methods (default: all in the config).
+    overrides
+        ``--set``-style overrides applied to each run's config before its target is
+        scored, e.g. ``methods.*.likelihood.params.edge.exclusion=2``: would another model
+        have preferred the truth over the estimates the runs actually made? The losses are
+        still found from the recorded errors (and the recorded threshold where there is
+        one).
 
     Raises
     ------
@@ -274,11 +285,12 @@ def diagnose_folder(
                 if (run / "frames.csv").is_file() and (not methods or name in methods)]  # fmt: skip
         # runs of one sequence in a row, so that each scene is rendered once
         keys = {run: scene_key(load_config(run / "config.yaml")) for run in todo}
-        per_run = {run: diagnose_folder(run) for run in sorted(todo, key=lambda r: (keys[r], r))}
+        per_run = {run: diagnose_folder(run, overrides=overrides)
+                   for run in sorted(todo, key=lambda r: (keys[r], r))}  # fmt: skip
         return [d for run in todo for d in per_run[run]]  # in key order, as documented
     if not (folder / "config.yaml").is_file():
         raise ExperimentError(f"diagnose: {folder / 'config.yaml'} does not exist")
-    config = load_config(folder / "config.yaml")
+    config = load_config(folder / "config.yaml", overrides)
     names = [m.name for m in config.methods]
     unknown = [m for m in methods or () if m not in names]
     if unknown:

@@ -146,3 +146,27 @@ def test_a_sweep_run_folder_is_diagnosed_from_its_files(tiny_dir, tmp_path):
     table = format_diagnoses(found)  # LossDiagnosis objects or their summaries alike
     assert table == format_diagnoses([d.summary() for d in found])
     assert "| cond | motion | 0 | 0 |" in table and "| cond | motion | 1 | 0 |" in table
+
+
+def test_overrides_rescore_the_recorded_estimates_under_another_model(tiny_dir, tmp_path, capsys):
+    cfg = load_config(tiny_dir / "tiny.yaml", LOSE)
+    run_experiment(cfg, tmp_path / "out", progress=False)
+    plain = diagnose_folder(tmp_path / "out", ["cond"])
+    prior = "methods.cond.likelihood.params.natural_prior=50"
+    strong = diagnose_folder(tmp_path / "out", ["cond"], [prior])
+    # the same losses, the same image terms; only the potentials' share moves
+    assert [(d.seed, d.lost_at) for d in strong] == [(d.seed, d.lost_at) for d in plain]
+    for a, b in zip(plain, strong, strict=True):
+        np.testing.assert_allclose(b.image_gap, a.image_gap, rtol=1e-12)
+        np.testing.assert_array_equal(a.prior_gap, 0.0)
+        assert np.all(b.prior_gap != 0.0)
+    # the edge term's exclusion principle changes the image terms themselves
+    excl = diagnose_folder(
+        tmp_path / "out", ["cond"], ["methods.*.likelihood.params.edge.exclusion=2"]
+    )
+    assert any(np.any(a.image_gap != b.image_gap) for a, b in zip(plain, excl, strict=True))
+    assert main(["diagnose", str(tmp_path / "out"), "--methods", "cond", "--set", prior]) == 0
+    assert "| cond | motion |" in capsys.readouterr().out
+    bad = "methods.cond.likelihood.params.edge.exclusion=-1"
+    assert main(["diagnose", str(tmp_path / "out"), "--set", bad]) == 2
+    assert "exclusion" in capsys.readouterr().err
