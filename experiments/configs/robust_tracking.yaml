@@ -88,8 +88,23 @@ methods:
   # ---- the recommended tracker: the best measured at <= 3000 likelihood evaluations per
   # frame in docs/results.md (the settings of tempered_kd, which was best in the first run),
   # in the 12-D configuration space of the shipped k12 model: the test subjects' harness
-  # hands lie 7.5-10.1 degrees RMS off the 8-D space and 1.3-1.9 off the 12-D one.
+  # hands lie 7.5-10.1 degrees RMS off the 8-D space and 1.3-1.9 off the 12-D one. The
+  # edge term follows the exclusion principle in 3-px cells (one image edge explains one
+  # sample point of a hypothesis): without it the image terms preferred the wrong pose in
+  # most lost runs (docs/results.md); cells of 1, 2 and 3 px, prior weights 2-4 and
+  # temperatures 3-4 were measured, and 3 px with weight 4 and T = 4 tracked most.
   - name: recommended
+    state_space: configuration
+    motion_model: {name: k12}
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood:
+      name: edge_silhouette
+      params: {natural_prior: 4.0, temperature: 4.0, edge: {exclusion: 3}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # the same without the exclusion principle (the recommended tracker until it was added)
+  - name: recommended_no_exclusion
     state_space: configuration
     motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
