@@ -8,7 +8,9 @@ sharing no arithmetic with it, only the definitions:
 - :func:`render_labels_reference`: :func:`hand.model.render.render_labels`, one
   ``skimage.draw.polygon`` per pose and link composited with a depth buffer;
 - :func:`log_likelihood_reference` and the per-term functions: the likelihoods, hypothesis by
-  hypothesis.
+  hypothesis;
+- :func:`rendered_fixture_frame`: one rendered frame of a shipped fixture trajectory and its
+  observation, the scene most likelihood tests start from.
 
 The likelihoods (:mod:`hand.tracking.edge`, :mod:`hand.tracking.silhouette`,
 :mod:`hand.tracking.combined`) run in compiled loops over all hypotheses at once
@@ -46,6 +48,44 @@ __all__ = [
     "silhouette_log_likelihood_reference",
     "combined_log_likelihood_reference",
 ]
+
+
+def rendered_fixture_frame(
+    name: str, frame: int, pose: np.ndarray, seed: int = 0
+) -> tuple[ArticulatedModel, Any, Any, np.ndarray]:
+    """A shipped fixture's frame rendered (the default cardboard hand) and observed.
+
+    Parameters
+    ----------
+    name
+        A fixture trajectory (:func:`hand.motion.fixtures.list_fixture_trajectories`).
+    frame
+        Its frame index.
+    pose
+        ``(2,)`` image position of the hand.
+    seed
+        Seed of the renderer's clutter and noise.
+
+    Returns
+    -------
+    model, space, observation, truth
+        The model, its joint space, the frame's observation and the true ``(D,)`` state.
+    """
+    from hand.model.cardboard import cardboard_hand
+    from hand.model.observation import ObservationPipeline
+    from hand.model.synthetic import SyntheticRenderer
+    from hand.motion.fixtures import load_fixture_trajectory
+    from hand.tracking.state_space import StateSpace
+
+    spec = cardboard_hand()
+    model = ArticulatedModel(spec)
+    space = StateSpace.joint_space(model.joint_names)
+    rng = np.random.default_rng(seed)
+    angles = load_fixture_trajectory(name).angles[frame]
+    image = SyntheticRenderer(spec, rng=rng).render(angles, pose, rng).image
+    obs = ObservationPipeline().process(image)
+    truth = space.from_render(angles[None], np.asarray(pose, dtype=float)[None])[0]
+    return model, space, obs, truth
 
 
 def project_reference(
@@ -205,8 +245,10 @@ def edge_log_likelihood_reference(
     """Edge log likelihood ``(N,)``, hypothesis by hypothesis and point by point.
 
     Loops over hypotheses, sampled links, laterals and points; skips occluded points,
-    points outside the image and short laterals; searches the edge map pixel by pixel along
-    each visible point's line (:func:`~hand.tracking.edge.line_taps`).
+    points outside the image and short laterals, and (``exclusion > 0``) points whose
+    orientation and cell an earlier point of the hypothesis holds (a set per hypothesis);
+    searches the edge map pixel by pixel along each visible point's line
+    (:func:`~hand.tracking.edge.line_taps`).
 
     Parameters
     ----------
@@ -240,6 +282,7 @@ def edge_log_likelihood_reference(
     for n in range(quads_all.shape[0]):
         quads, depth = quads_all[n], depth_all[n]
         total = 0.0
+        held: set[tuple[int, int, int]] = set()  # the exclusion principle's cells
         for link in likelihood.links.tolist():
             for start, end in _LATERALS:
                 ax, ay = float(quads[link, start, 0]), float(quads[link, start, 1])
@@ -263,6 +306,11 @@ def edge_log_likelihood_reference(
                         continue
                     if any(k_lo <= k <= k_hi for k_lo, k_hi in ranges):
                         continue  # occluded
+                    if likelihood.exclusion:
+                        cell = (o, py // likelihood.exclusion, px // likelihood.exclusion)
+                        if cell in held:
+                            continue
+                        held.add(cell)
                     response = 0.0
                     for ox, oy, weight in zip(*taps[o], strict=True):
                         qx, qy = px + ox, py + oy

@@ -7,9 +7,7 @@ import pytest
 
 from hand.model.cardboard import cardboard_hand, named_pose
 from hand.model.kinematics import ArticulatedModel
-from hand.model.observation import ObservationPipeline
-from hand.model.synthetic import SyntheticRenderer
-from hand.motion.fixtures import load_fixture_trajectory
+from hand.testing import edge_log_likelihood_reference, rendered_fixture_frame
 from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.state_space import StateSpace
 
@@ -18,15 +16,9 @@ POSE = np.array([160.0, 125.0])
 
 @pytest.fixture(scope="module")
 def scene():
-    spec = cardboard_hand()
-    model = ArticulatedModel(spec)
-    space = StateSpace.joint_space(model.joint_names)
-    rng = np.random.default_rng(3)
-    theta = load_fixture_trajectory("s6_harness_tied_t1").angles[150]
-    image = SyntheticRenderer(spec, rng=rng).render(theta, POSE, rng).image
-    obs = ObservationPipeline().process(image)
-    x = space.from_render(theta[None], POSE[None])
-    states = np.repeat(x, 40, axis=0)
+    model, space, obs, truth = rendered_fixture_frame("s6_harness_tied_t1", 150, POSE, seed=3)
+    states = np.repeat(truth[None], 40, axis=0)
+    rng = np.random.default_rng(4)
     states[1:, 2:] += rng.normal(0.0, 10.0, (39, space.dim - 2))
     return SimpleNamespace(model=model, space=space, obs=obs, states=states)
 
@@ -43,7 +35,11 @@ def _by_points(edge, states, obs):
 def test_kernel_matches_first_claim_rule_in_numpy(scene, cell):
     edge = EdgeLikelihood(scene.model, scene.space, exclusion=cell)
     expected, visible = _by_points(edge, scene.states, scene.obs)
-    np.testing.assert_allclose(edge.log_likelihood(scene.states, scene.obs), expected, atol=1e-9)
+    ll = edge.log_likelihood(scene.states, scene.obs)
+    np.testing.assert_allclose(ll, expected, atol=1e-9)
+    # the plain-loop reference (its own occlusion by clipping, its own line search)
+    reference = edge_log_likelihood_reference(edge, scene.states[:6], scene.obs)
+    np.testing.assert_allclose(ll[:6], reference, atol=1e-9)
     # no two kept points of one hypothesis share an orientation and a cell
     _, o, py, px = edge.visible_points(edge.project(scene.states), scene.obs.edges.shape)
     for n in range(len(scene.states)):

@@ -7,11 +7,8 @@ from scipy import integrate, stats
 import smc
 from hand.model.cardboard import cardboard_hand
 from hand.model.kinematics import ArticulatedModel
-from hand.model.observation import ObservationPipeline
-from hand.model.synthetic import SyntheticRenderer
-from hand.motion.fixtures import load_fixture_trajectory
 from hand.motion.natural_motion import NaturalMotionModel
-from hand.testing import log_likelihood_reference
+from hand.testing import log_likelihood_reference, rendered_fixture_frame
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.joint_limits import JointLimits, PotentialSum
@@ -26,16 +23,7 @@ POSE = np.array([160.0, 125.0])
 
 @pytest.fixture(scope="module")
 def scene():
-    spec = cardboard_hand()
-    model = ArticulatedModel(spec)
-    space = StateSpace.joint_space(model.joint_names)
-    rng = np.random.default_rng(0)
-    angles = load_fixture_trajectory("s7_zip_tie_t1").angles
-    obs = ObservationPipeline().process(
-        SyntheticRenderer(spec, rng=rng).render(angles[0], POSE, rng).image
-    )
-    truth = space.from_render(angles[0][None], POSE[None])[0]
-    return model, space, obs, truth
+    return rendered_fixture_frame("s7_zip_tie_t1", 0, POSE, seed=0)
 
 
 # ------------------------------------------------------------------ heavy-tailed prior
