@@ -32,7 +32,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -42,7 +41,7 @@ import numpy as np
 
 from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
-from experiments.io import parse_csv
+from experiments.io import parse_csv, read_json
 from experiments.loading import load_config
 from experiments.metrics import lost_at_frame
 from experiments.records import RunFrames
@@ -213,8 +212,8 @@ def _recorded_threshold(path: Path) -> float | None:
     if not path.is_file():
         return None
     try:
-        value = json.loads(path.read_text()).get("sequence", {}).get("threshold_px")
-    except (ValueError, AttributeError):
+        value = read_json(path).get("sequence", {}).get("threshold_px")
+    except (ValueError, AttributeError):  # malformed: the scene gives the threshold
         return None
     return float(value) if isinstance(value, (int, float)) else None
 
@@ -276,17 +275,16 @@ def diagnose_folder(
     folder = Path(folder)
     runs = folder / "runs"
     if not (folder / "config.yaml").is_file() and runs.is_dir():  # a sweep folder
-        found = {run: load_config(run / "config.yaml").methods[0].name
+        found = {run: load_config(run / "config.yaml")
                  for run in sorted(p.parent for p in runs.glob("*/config.yaml"))}  # fmt: skip
-        unknown = sorted(set(methods or ()) - set(found.values()))
+        unknown = sorted(set(methods or ()) - {c.methods[0].name for c in found.values()})
         if unknown:
             raise ExperimentError(f"diagnose: no run of method {unknown[0]!r} in {runs}")
-        todo = [run for run, name in found.items()
-                if (run / "frames.csv").is_file() and (not methods or name in methods)]  # fmt: skip
+        todo = [run for run, c in found.items() if (run / "frames.csv").is_file()
+                and (not methods or c.methods[0].name in methods)]  # fmt: skip
         # runs of one sequence in a row, so that each scene is rendered once
-        keys = {run: scene_key(load_config(run / "config.yaml")) for run in todo}
         per_run = {run: diagnose_folder(run, overrides=overrides)
-                   for run in sorted(todo, key=lambda r: (keys[r], r))}  # fmt: skip
+                   for run in sorted(todo, key=lambda r: (scene_key(found[r]), r))}  # fmt: skip
         return [d for run in todo for d in per_run[run]]  # in key order, as documented
     if not (folder / "config.yaml").is_file():
         raise ExperimentError(f"diagnose: {folder / 'config.yaml'} does not exist")
@@ -298,8 +296,9 @@ def diagnose_folder(
     # the loss threshold as the run recorded it (a sweep run's result.json), so that runs
     # that were not lost need no scene; else from the scene
     threshold = _recorded_threshold(folder / "result.json")
-    scene = cached_scene(config) if threshold is None else None
+    scene = None
     if threshold is None:
+        scene = cached_scene(config)
         threshold = scene.sequence_info(config)["threshold_px"]
     out = []
     for name in methods or names:

@@ -33,12 +33,17 @@ from scipy.ndimage import gaussian_filter
 from scipy.spatial.transform import Rotation
 from skimage.draw import polygon as _sk_polygon
 
+from hand.model.cardboard import cardboard_hand
 from hand.model.kinematics import ArticulatedModel, Projection
+from hand.model.observation import ObservationPipeline
 from hand.model.render import DEFAULT_IMAGE_SHAPE, _check, _shape, label_dtype
+from hand.model.synthetic import SyntheticRenderer
+from hand.motion.fixtures import load_fixture_trajectory
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import _LATERALS, EdgeLikelihood, line_taps
 from hand.tracking.occlusion import _image_field, _ProjectedLikelihood, occludes
 from hand.tracking.silhouette import SilhouetteLikelihood
+from hand.tracking.state_space import StateSpace
 
 __all__ = [
     "project_reference",
@@ -71,12 +76,6 @@ def rendered_fixture_frame(
     model, space, observation, truth
         The model, its joint space, the frame's observation and the true ``(D,)`` state.
     """
-    from hand.model.cardboard import cardboard_hand
-    from hand.model.observation import ObservationPipeline
-    from hand.model.synthetic import SyntheticRenderer
-    from hand.motion.fixtures import load_fixture_trajectory
-    from hand.tracking.state_space import StateSpace
-
     spec = cardboard_hand()
     model = ArticulatedModel(spec)
     space = StateSpace.joint_space(model.joint_names)

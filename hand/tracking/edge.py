@@ -353,14 +353,14 @@ class EdgeLikelihood(_ProjectedLikelihood):
                 state[4] = 1
         return state[2], state[3], state[4]
 
-    def _claims(self, padded_shape: tuple[int, int], pad: int, n: int) -> tuple[np.ndarray, int]:
+    def _claims(self, image_shape: tuple[int, int], n: int) -> tuple[np.ndarray, int]:
         """The exclusion principle's claim array and this call's base stamp (see
         :func:`hand.tracking._kernels.edge_kernel`): per-thread scratch space whose stamps
         only grow, so no call clears it (a 1x1 dummy when the principle is off)."""
         if not self.exclusion:
             return np.zeros((1, 1, 1), np.int64), 0
         c = self.exclusion
-        h, w = padded_shape[0] - 2 * pad, padded_shape[1] - 2 * pad
+        h, w = image_shape
         shape = (self.n_orient, -(-h // c), -(-w // c))
         state = getattr(self._scratch, "claims", None)
         if state is None or state[0].shape != shape:
@@ -480,7 +480,8 @@ class EdgeLikelihood(_ProjectedLikelihood):
         sums, counts = _kernels.edge_kernel(
             quads, occluded, self.links, *self._kernel_lateral_args, gain,
             *self._log_table(observation, gain), edges, pad, self._tap_offsets(edges.shape[1]),
-            tap_weight, n_taps, self.exclusion, *self._claims(edges.shape, pad, len(quads)),
+            tap_weight, n_taps, self.exclusion,
+            *self._claims(_image_field(observation, "edges").shape, len(quads)),
         )  # fmt: skip
         if self.offset:
             sums += self.offset * counts
