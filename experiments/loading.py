@@ -464,6 +464,9 @@ LATER_DEFAULTS: dict[tuple[str, str], Any] = {
     ("method", "smoother"): None,
     ("method", "motion_model"): None,
     ("update.tempered", "chain_length"): None,
+    ("likelihood.edge_silhouette", "natural_prior_adapt"): 0.0,
+    ("likelihood.edge_silhouette", "natural_prior_adapt_within"): None,
+    ("likelihood.edge_silhouette", "natural_prior_adapt_frames"): 30.0,
 }
 
 

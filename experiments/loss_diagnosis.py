@@ -20,6 +20,10 @@ space (:meth:`hand.tracking.state_space.StateSpace.from_render`). The transition
 left out: the comparison is the per-frame target, so a loss in a fast burst that the
 dynamics penalise reads as a search failure.
 
+A potential that adapts to the track (``natural_prior_adapt``,
+:class:`hand.tracking.adaptive_prior.SubjectAdaptivePrior`) is replayed on the run's
+recorded estimates, so frame ``t`` is scored with the prior the filter used there.
+
 Examples
 --------
 >>> import numpy as np
@@ -39,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+import smc
 from experiments.config import ExperimentConfig
 from experiments.errors import ExperimentError
 from experiments.io import parse_csv, read_json
@@ -47,6 +52,7 @@ from experiments.metrics import lost_at_frame
 from experiments.records import RunFrames
 from experiments.runner import build_likelihood
 from experiments.scene import Scene, cached_scene, scene_key
+from smc.interfaces import recenter_parts
 
 __all__ = [
     "LossDiagnosis",
@@ -129,6 +135,11 @@ def _potentials(likelihood: Any, states: np.ndarray) -> np.ndarray:
     return np.asarray(prior.log_density(states), dtype=float)
 
 
+def _estimate_set(space: Any, angles: np.ndarray, pose: np.ndarray, t: int) -> Any:
+    """Frame ``t``'s recorded estimate as a one-particle weighted set of ``space``'s states."""
+    return smc.ParticleSet(space.from_render(angles[t : t + 1], pose[t : t + 1]), np.zeros(1))
+
+
 def diagnose_loss(
     config: ExperimentConfig,
     method: str,
@@ -185,6 +196,10 @@ def diagnose_loss(
     for t, obs in enumerate(seq.run_observations()):  # each frame with its own memo
         if t > frames[-1]:
             break
+        # a potential that adapts to the track (smc.interfaces.Recentred) sees the run's
+        # estimates of the frames before, as it did in the filter
+        for lik, sp in {id(own): (own, space), id(exact): (exact, joint)}.values():
+            recenter_parts([lik], None if t == 0 else _estimate_set(sp, angles, pose, t - 1))
         if t < frames[0]:
             continue
         both = np.stack([seq.truth_angles[t], angles[t]]), np.stack([seq.truth_pose[t], pose[t]])

@@ -35,9 +35,10 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 import smc
+from hand.tracking.adaptive_prior import SubjectAdaptivePrior
 from hand.tracking.combined import CombinedLikelihood
 from hand.tracking.edge import EdgeLikelihood
 from hand.tracking.joint_limits import JointLimits, PotentialSum
@@ -508,6 +509,26 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
             description="weight of the natural-motion model as a soft prior over joint "
             "angles (hand.tracking.natural_prior; 0: off)",
         )
+        natural_prior_adapt: float = Field(
+            0.0,
+            ge=0,
+            description="adapt the natural prior to the tracked hand: the variance between "
+            "hands (subjects, tasks) as a multiple of the prior's covariance "
+            "(hand.tracking.adaptive_prior; 0: off, the shared prior throughout)",
+        )
+        natural_prior_adapt_within: float | None = Field(
+            None,
+            gt=0,
+            description="the variance within one hand's motion, a multiple of the prior's "
+            "covariance (default 1 - natural_prior_adapt: the covariance is split, so the "
+            "prior before the first frame is the shared one)",
+        )
+        natural_prior_adapt_frames: float = Field(
+            30.0,
+            ge=1,
+            description="frames that count as one independent observation of the hand's "
+            "offset for natural_prior_adapt (consecutive frames are correlated)",
+        )
         joint_limits: bool = Field(
             False,
             description="refuse states outside the joint limits (hand.tracking.joint_limits; "
@@ -522,6 +543,19 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
         keypoint_sigma_px: float = Field(8.0, gt=0, description="keypoint error scale, pixels")
         keypoint_dof: float = Field(4.0, gt=0, description="t degrees of freedom")
 
+        @model_validator(mode="after")
+        def _adapt_needs_prior(self) -> EdgeSilhouetteParams:
+            if self.natural_prior_adapt > 0 and self.natural_prior <= 0:
+                raise ValueError(
+                    "natural_prior_adapt needs natural_prior > 0 (the prior it adapts)"
+                )
+            if self.natural_prior_adapt >= 1 and self.natural_prior_adapt_within is None:
+                raise ValueError(
+                    "natural_prior_adapt must be < 1 without natural_prior_adapt_within (it "
+                    f"splits the covariance), got {self.natural_prior_adapt}"
+                )
+            return self
+
     def edge_silhouette(
         model: Any,
         state_space: Any,
@@ -532,6 +566,9 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
         silhouette_weight: float,
         temperature: float,
         natural_prior: float,
+        natural_prior_adapt: float,
+        natural_prior_adapt_within: float | None,
+        natural_prior_adapt_frames: float,
         joint_limits: bool,
         keypoints: float,
         keypoint_sigma_px: float,
@@ -550,9 +587,15 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
                 n_parts = len(_branch_groups(model, _joint_twin(state_space))[1])
                 groups = [list(range(state_space.n_joints))] + [[]] * (n_parts - 1)
         if natural_prior > 0:
-            potentials.append(NaturalPosePrior(
-                state_space, *ppca_covariance(motion_model), natural_prior, groups
-            ))  # fmt: skip
+            mean, cov = ppca_covariance(motion_model)
+            if natural_prior_adapt > 0:
+                potentials.append(SubjectAdaptivePrior(
+                    state_space, mean, cov, natural_prior, groups, between=natural_prior_adapt,
+                    within=natural_prior_adapt_within,
+                    frames_per_observation=natural_prior_adapt_frames,
+                ))  # fmt: skip
+            else:
+                potentials.append(NaturalPosePrior(state_space, mean, cov, natural_prior, groups))
         if joint_limits:
             potentials.append(JointLimits(state_space, model.lower, model.upper, groups))
         prior = None

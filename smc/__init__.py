@@ -14,7 +14,15 @@ from smc.errors import DegenerateWeightsError, SMCError
 from smc.filter import Callback, FilterResult, FrameDiagnostics, ParticleFilter
 from smc.gaussian import GaussianKernel, as_covariance
 from smc.initial import GaussianInitial
-from smc.interfaces import Initial, Likelihood, Proposal, Recentred, Resampler, TransitionPrior
+from smc.interfaces import (
+    Initial,
+    Likelihood,
+    Proposal,
+    Recentred,
+    Resampler,
+    TransitionPrior,
+    recenter_parts,
+)
 from smc.kalman import KalmanResult, kalman_filter, rts_smoother
 from smc.likelihoods import LinearGaussianLikelihood, ProductLikelihood
 from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
@@ -84,6 +92,7 @@ __all__ = [
     "Proposal",
     "RESAMPLERS",
     "Recentred",
+    "recenter_parts",
     "Resampler",
     "ResidualResampler",
     "SMCError",

@@ -594,10 +594,10 @@ class ParticleFilter:
 
         Notes
         -----
-        Before every frame, a prior or proposal implementing :class:`smc.interfaces.Recentred`
-        receives ``recenter(particles)`` with the current weighted set (``None`` before the
-        first frame); plug-ins without ``recenter`` are not touched, so their runs are as
-        before.
+        Before every frame, a prior, proposal or likelihood implementing
+        :class:`smc.interfaces.Recentred` receives ``recenter(particles)`` with the current
+        weighted set (``None`` before the first frame); plug-ins without ``recenter`` are not
+        touched, so their runs are as before.
         """
         if isinstance(observations, np.ndarray):
             if observations.ndim == 0:
@@ -629,7 +629,7 @@ class ParticleFilter:
         evals: list[int] = []
         betas: list[tuple[float, ...]] = []
         stopped = False
-        centred = _recentred(self.prior, self.proposal)
+        centred = _recentred(self.prior, self.proposal, self.likelihood)
         for observation in observations:
             for plugin in centred:
                 plugin.recenter(self._particles)

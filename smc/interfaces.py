@@ -8,8 +8,9 @@ Pairwise densities return ``(M, N)`` arrays: entry ``[m, n]`` is the log density
 ``new[m]`` given ``old[n]``. The marginal weighting scheme needs them; the standard scheme
 only needs the cheap paired form (``new[i]`` given ``old[i]``).
 
-One optional interface, :class:`Recentred`, lets a prior or proposal follow the filter's
-estimate: :meth:`smc.ParticleFilter.run` calls its ``recenter(particles)`` before every frame.
+One optional interface, :class:`Recentred`, lets a prior, proposal or likelihood follow the
+filter's estimate: :meth:`smc.ParticleFilter.run` calls its ``recenter(particles)`` before
+every frame; a plug-in made of others passes it on with :func:`recenter_parts`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,15 @@ import numpy as np
 if TYPE_CHECKING:  # the particle set is only named in annotations
     from smc.particle_set import ParticleSet
 
-__all__ = ["Initial", "TransitionPrior", "Proposal", "Likelihood", "Resampler", "Recentred"]
+__all__ = [
+    "Initial",
+    "TransitionPrior",
+    "Proposal",
+    "Likelihood",
+    "Resampler",
+    "Recentred",
+    "recenter_parts",
+]
 
 
 @runtime_checkable
@@ -101,19 +110,46 @@ class Resampler(Protocol):
 
 @runtime_checkable
 class Recentred(Protocol):
-    """Optional: a prior or proposal centred on the filter's current estimate.
+    """Optional: a prior, proposal or likelihood that follows the filter's estimate.
 
     A plug-in whose distribution is built around the previous estimate rather than around
     each parent (the random-search baseline: ``q(x') = N(x'; c, Sigma)`` with ``c`` the
-    previous weighted mean) implements ``recenter``. :meth:`smc.ParticleFilter.run` calls it
-    on the prior and on the proposal, when they have it, before every frame, with the
-    weighted set of the previous frame (``None`` before the first frame of a run). A caller
-    driving :meth:`smc.ParticleFilter.step` itself calls it the same way.
+    previous weighted mean), or whose potential adapts to what was tracked so far (a prior
+    over the object's shape learned online), implements ``recenter``.
+    :meth:`smc.ParticleFilter.run` calls it on the prior, the proposal and the likelihood,
+    when they have it, before every frame, with the weighted set of the previous frame
+    (``None`` before the first frame of a run: start afresh). A caller driving
+    :meth:`smc.ParticleFilter.step` itself calls it the same way. A plug-in made of other
+    plug-ins (:class:`smc.ProductLikelihood`) passes the call on to them
+    (:func:`recenter_parts`).
 
-    Such a plug-in's transition density is not a function of the previous state alone, so
-    smoothers that need ``p(x_t | x_{t-1})`` cannot use it.
+    A prior or proposal with ``recenter`` has a transition density that is not a function
+    of the previous state alone, so smoothers that need ``p(x_t | x_{t-1})`` cannot use it.
     """
 
     def recenter(self, particles: ParticleSet | None) -> None:
         """Centre the next frame's draws on ``particles`` (``None``: no estimate yet)."""
         ...
+
+
+def recenter_parts(parts: Any, particles: ParticleSet | None) -> None:
+    """Pass :meth:`Recentred.recenter` on to those of ``parts`` that implement it.
+
+    For plug-ins made of others (a product of likelihoods, a sum of potentials), so that a
+    part that follows the estimate is not cut off by the container around it.
+
+    Examples
+    --------
+    >>> class Spy:
+    ...     seen = []
+    ...     def recenter(self, particles):
+    ...         self.seen.append(particles)
+    >>> spy = Spy()
+    >>> recenter_parts([spy, object()], None)
+    >>> spy.seen
+    [None]
+    """
+    for part in parts:
+        method = getattr(part, "recenter", None)
+        if callable(method):
+            method(particles)

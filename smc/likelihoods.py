@@ -8,6 +8,7 @@ import numpy as np
 
 from smc._checks import as_matrix, check_states
 from smc.gaussian import GaussianKernel, as_covariance
+from smc.interfaces import recenter_parts
 
 __all__ = ["LinearGaussianLikelihood", "ProductLikelihood"]
 
@@ -152,6 +153,11 @@ class ProductLikelihood:
                 raise ValueError(f"terms[{i}] weight must be a positive number, got {weight}")
             checked.append((lik, weight))
         self.terms = checked
+
+    def recenter(self, particles: Any) -> None:
+        """Pass the filter's weighted set on to the terms that follow it
+        (:class:`smc.interfaces.Recentred`)."""
+        recenter_parts([lik for lik, _ in self.terms], particles)
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """``(N, D) -> (N,)``: the weighted sum of the terms' log likelihoods."""

@@ -92,8 +92,27 @@ methods:
   # edge term follows the exclusion principle in 3-px cells (one image edge explains one
   # sample point of a hypothesis): without it the image terms preferred the wrong pose in
   # most lost runs (docs/results.md); cells of 1, 2 and 3 px, prior weights 2-4 and
-  # temperatures 3-4 were measured, and 3 px with weight 4 and T = 4 tracked most.
+  # temperatures 3-4 were measured, and 3 px with weight 4 and T = 4 tracked most. The
+  # soft prior adapts to the tracked hand (natural_prior_adapt: a hierarchical prior whose
+  # centre is learned online, hand/tracking/adaptive_prior.py): other people's hands sit
+  # far from the training mean, and the shared prior pulled subject 7's towards it until
+  # the track was lost. 0.4 of the prior's variance between hands (0.6 within) held all 24
+  # pilot runs; 0.3, 0.5 and 0.8 lost 2, 1 and 6 (docs/results.md). It trades: on seeds
+  # 3-8 it held s7_harness_untied_t1 6 times of 6 (the shared prior: 0) and
+  # s6_harness_tied_t2 3 times (the shared prior: 6).
   - name: recommended
+    state_space: configuration
+    motion_model: {name: k12}
+    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    likelihood:
+      name: edge_silhouette
+      params: {natural_prior: 4.0, natural_prior_adapt: 0.4, temperature: 4.0,
+               edge: {exclusion: 3}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # the same with the shared prior throughout (the recommended tracker until adaptation)
+  - name: recommended_shared_prior
     state_space: configuration
     motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
@@ -103,7 +122,7 @@ methods:
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
-  # the same without the exclusion principle (the recommended tracker until it was added)
+  # ... and without the exclusion principle (the recommended tracker until it was added)
   - name: recommended_no_exclusion
     state_space: configuration
     motion_model: {name: k12}

@@ -17,6 +17,7 @@ import numpy as np
 
 from hand.tracking.occlusion import ProjectedStates, _ProjectedLikelihood
 from hand.tracking.state_space import StateSpace
+from smc.interfaces import recenter_parts
 from smc.updates.base import check_partitions_in_range, validate_partitions
 
 __all__ = ["CombinedLikelihood"]
@@ -102,6 +103,13 @@ class CombinedLikelihood:
     def dim(self) -> int:
         """State dimension D."""
         return self.state_space.dim
+
+    def recenter(self, particles: Any) -> None:
+        """Pass the filter's weighted set on to a state prior that adapts to the track
+        (:class:`smc.interfaces.Recentred`, e.g.
+        :class:`hand.tracking.adaptive_prior.SubjectAdaptivePrior`)."""
+        if self.prior is not None:
+            recenter_parts([self.prior], particles)
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """``sum_i w_i log p_i(z | states[n])``: ``(N, D) -> (N,)``."""

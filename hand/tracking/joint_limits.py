@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from hand.tracking.natural_prior import joint_groups, states_joint_angles
+from smc.interfaces import recenter_parts
 
 __all__ = ["JointLimits", "PotentialSum"]
 
@@ -122,6 +123,10 @@ class PotentialSum:
     def dim(self) -> int:
         """State dimension D."""
         return self.potentials[0].dim
+
+    def recenter(self, particles: Any) -> None:
+        """Pass the filter's weighted set on to the potentials that adapt to the track."""
+        recenter_parts(self.potentials, particles)
 
     def log_density(self, states: np.ndarray) -> np.ndarray:
         """``(N,)`` sum of the potentials' log densities."""

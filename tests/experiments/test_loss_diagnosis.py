@@ -55,6 +55,37 @@ def test_the_prior_moves_the_target_and_not_the_image_terms(tiny_dir):
     np.testing.assert_allclose(strong.target_gap, strong.image_gap + strong.prior_gap)
 
 
+def test_an_adaptive_prior_is_replayed_on_the_run_s_estimates(tiny_dir):
+    # the adaptive prior of frame t has seen the estimates of frames 0..t-1: diagnose must
+    # score frame t with that prior, not the shared one
+    sets = [*QUIET, "methods.cond.likelihood.params.natural_prior=50"]
+    cfg = load_config(tiny_dir / "tiny.yaml", sets)
+    adapt = load_config(
+        tiny_dir / "tiny.yaml",
+        [*sets, "methods.cond.likelihood.params.natural_prior_adapt=0.5",
+         "methods.cond.likelihood.params.natural_prior_adapt_frames=1"],
+    )  # fmt: skip
+    scene = build_scene(cfg)
+    angles, pose = _truth(scene)
+    angles[:, 4] += 30.0
+    shared = diagnose_loss(cfg, "cond", 0, angles, pose, lost_at=2, scene=scene)
+    adapted = diagnose_loss(adapt, "cond", 0, angles, pose, lost_at=2, scene=scene)
+    np.testing.assert_allclose(adapted.image_gap, shared.image_gap, rtol=1e-12)
+    # by hand: after m frames the mean moves s of the way to the estimates' mean, the
+    # covariance scales by c; the prior gap is 50 (log N(truth) - log N(estimate))
+    from hand.tracking.adaptive_prior import adaptation_factors
+    from hand.tracking.natural_prior import ppca_covariance
+
+    mu, cov = ppca_covariance(scene.motion_model)
+    for i, t in enumerate(adapted.frames):
+        s, c = adaptation_factors(0.5, float(t))
+        mean = mu + s * (angles[:t].mean(0) - mu) if t else mu
+        prec = np.linalg.inv(c * cov)
+        quad = [(x - mean) @ prec @ (x - mean) for x in (scene.sequence.truth_angles[t], angles[t])]
+        np.testing.assert_allclose(adapted.prior_gap[i], -25.0 * (quad[0] - quad[1]), rtol=1e-8)
+    assert not np.allclose(adapted.prior_gap, shared.prior_gap)
+
+
 def test_the_configuration_space_scores_the_projected_truth(tiny_dir):
     cfg = load_config(tiny_dir / "tiny.yaml", QUIET)
     scene = build_scene(cfg)

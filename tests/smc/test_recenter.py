@@ -53,3 +53,49 @@ def test_recenter_changes_nothing_else() -> None:
     centred = _filter(_Centred()).run(zs)
     np.testing.assert_array_equal(plain.means, centred.means)
     np.testing.assert_array_equal(plain.log_evidence_increments, centred.log_evidence_increments)
+
+
+class _CentredLikelihood:
+    """A Gaussian likelihood that records what ``recenter`` received."""
+
+    def __init__(self) -> None:
+        self.seen: list[object] = []
+        self._inner = smc.LinearGaussianLikelihood(np.eye(1), np.eye(1))
+
+    def recenter(self, particles: smc.ParticleSet | None) -> None:
+        self.seen.append(None if particles is None else particles.mean.copy())
+
+    def log_likelihood(self, states: np.ndarray, observation: object) -> np.ndarray:
+        return self._inner.log_likelihood(states, observation)
+
+
+def _likelihood_filter(likelihood: object) -> smc.ParticleFilter:
+    return smc.ParticleFilter(
+        initial=smc.GaussianInitial(np.zeros(1), np.eye(1)),
+        prior=smc.LinearGaussianPrior(np.eye(1), 0.5 * np.eye(1)),
+        likelihood=likelihood,
+        n_particles=64,
+        seed=3,
+    )
+
+
+def test_run_recenters_a_likelihood_and_a_product_passes_it_on() -> None:
+    zs = np.linspace(0.0, 1.0, 4)[:, None]
+    alone = _CentredLikelihood()
+    res = _likelihood_filter(alone).run(zs)
+    inner = _CentredLikelihood()
+    plain = smc.LinearGaussianLikelihood(np.eye(1), np.eye(1))
+    product = smc.ProductLikelihood([(inner, 1.0), (plain, 0.5)])
+    res_product = _likelihood_filter(product).run(zs)
+    for seen, result in ((alone.seen, res), (inner.seen, res_product)):
+        assert len(seen) == 4 and seen[0] is None
+        for t in range(1, 4):
+            np.testing.assert_array_equal(seen[t], result.means[t - 1])
+
+
+def test_recenter_parts_skips_parts_without_it() -> None:
+    spy = _CentredLikelihood()
+    ps = smc.ParticleSet(np.array([[2.0], [4.0]]), np.log([0.25, 0.75]))
+    smc.recenter_parts([object(), spy, smc.LinearGaussianLikelihood(np.eye(1), np.eye(1))], ps)
+    assert len(spy.seen) == 1
+    np.testing.assert_allclose(spy.seen[0], [3.5])
