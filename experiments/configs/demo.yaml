@@ -86,8 +86,8 @@ methods:
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood:
       name: edge_silhouette
-      params: {natural_prior: 4.0, natural_prior_adapt: 0.4, temperature: 4.0,
-               edge: {exclusion: 3}}
+      params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
+               temperature: 4.0, edge: {exclusion: 3}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0

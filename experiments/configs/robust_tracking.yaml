@@ -96,18 +96,18 @@ methods:
   # soft prior adapts to the tracked hand (natural_prior_adapt: a hierarchical prior whose
   # centre is learned online, hand/tracking/adaptive_prior.py): other people's hands sit
   # far from the training mean, and the shared prior pulled subject 7's towards it until
-  # the track was lost. 0.4 of the prior's variance between hands (0.6 within) held all 24
-  # pilot runs; 0.3, 0.5 and 0.8 lost 2, 1 and 6 (docs/results.md). It trades: on seeds
-  # 3-8 it held s7_harness_untied_t1 6 times of 6 (the shared prior: 0) and
-  # s6_harness_tied_t2 3 times (the shared prior: 6).
+  # the track was lost. Between-hand variance 0.5 C, within-hand C: the prior moves to the
+  # hand's mean and is never sharper than the shared one (splitting C instead, 0.4 / 0.6,
+  # also held all 24 pilot runs, but its sharper prior outweighed an image that preferred
+  # the truth where a hand changed posture; docs/results.md).
   - name: recommended
     state_space: configuration
     motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood:
       name: edge_silhouette
-      params: {natural_prior: 4.0, natural_prior_adapt: 0.4, temperature: 4.0,
-               edge: {exclusion: 3}}
+      params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
+               temperature: 4.0, edge: {exclusion: 3}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
