@@ -30,6 +30,10 @@ set through :meth:`SubjectAdaptivePrior.recenter` (:class:`smc.interfaces.Recent
 the prior of frame ``t`` depends on the estimates of frames before ``t``: an
 empirical-Bayes choice of the potential, made before the frame is seen, which leaves each
 frame's update exact for the potential it uses.
+
+With ``w < 1`` the adapted prior ends up sharper than the shared one around the hand's
+first postures, and resists a later change of posture; with ``w >= 1`` it only moves.
+The recommended tracker uses ``b = 0.5, w = 1`` (measured in ``docs/results.md``).
 """
 
 from __future__ import annotations
