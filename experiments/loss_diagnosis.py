@@ -192,13 +192,14 @@ def diagnose_loss(
         )  # fmt: skip
     except (ValueError, TypeError, KeyError) as err:  # a plug-in refused its parameters
         raise ExperimentError(f"diagnose: method {method!r}: {err}") from None
+    # a potential that adapts to the track (smc.interfaces.Recentred) sees the run's
+    # estimates of the frames before, as it did in the filter
+    followers = [(own, space)] if exact is own else [(own, space), (exact, joint)]
     gaps = np.empty((3, len(frames)))
     for t, obs in enumerate(seq.run_observations()):  # each frame with its own memo
         if t > frames[-1]:
             break
-        # a potential that adapts to the track (smc.interfaces.Recentred) sees the run's
-        # estimates of the frames before, as it did in the filter
-        for lik, sp in {id(own): (own, space), id(exact): (exact, joint)}.values():
+        for lik, sp in followers:
             recenter_parts([lik], None if t == 0 else _estimate_set(sp, angles, pose, t - 1))
         if t < frames[0]:
             continue

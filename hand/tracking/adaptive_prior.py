@@ -39,12 +39,12 @@ The recommended tracker uses ``b = 0.5, w = 1`` (measured in ``docs/results.md``
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from hand._checks import is_positive_number, positive_number
 from hand.tracking.natural_prior import NaturalPosePrior, states_joint_angles
 
 __all__ = ["SubjectAdaptivePrior", "adaptation_factors"]
@@ -69,12 +69,6 @@ def adaptation_factors(
     w = 1.0 - between if within is None else within
     denominator = w + n * between
     return n * between / denominator, w * (1.0 + between / denominator)
-
-
-def _positive(x: Any) -> bool:
-    return (
-        not isinstance(x, bool) and isinstance(x, numbers.Real) and math.isfinite(x) and x > 0
-    )
 
 
 class SubjectAdaptivePrior(NaturalPosePrior):
@@ -123,23 +117,17 @@ class SubjectAdaptivePrior(NaturalPosePrior):
         frames_per_observation: float = 30.0,
     ) -> None:
         super().__init__(state_space, mean, cov, weight, groups)
-        if not _positive(between) or (within is None and not between < 1):
+        if not is_positive_number(between) or (within is None and not between < 1):
             raise ValueError(
                 f"between must be a number > 0 (< 1 without within), got {between!r}"
             )
-        if within is not None and not _positive(within):
-            raise ValueError(f"within must be a number > 0, got {within!r}")
-        if (
-            isinstance(frames_per_observation, bool)
-            or not isinstance(frames_per_observation, numbers.Real)
-            or not (math.isfinite(frames_per_observation) and frames_per_observation >= 1)
-        ):
+        if not (is_positive_number(frames_per_observation) and frames_per_observation >= 1):
             raise ValueError(
                 f"frames_per_observation must be a finite number >= 1, got "
                 f"{frames_per_observation!r}"
             )
         self.between = float(between)
-        self.within = 1.0 - self.between if within is None else float(within)
+        self.within = 1.0 - self.between if within is None else positive_number(within, "within")
         # exactly the shared prior before the first frame when C is split (b + w = 1)
         self._initial_scale = 1.0 if within is None else self.within + self.between
         self.frames_per_observation = float(frames_per_observation)
