@@ -529,6 +529,12 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
             description="frames that count as one independent observation of the hand's "
             "offset for natural_prior_adapt (consecutive frames are correlated)",
         )
+        natural_prior_dof: float | None = Field(
+            None,
+            gt=0,
+            description="heavy tails for the natural prior: a Student-t with these degrees "
+            "of freedom and the Gaussian's curvature at its mean (null: the Gaussian)",
+        )
         joint_limits: bool = Field(
             False,
             description="refuse states outside the joint limits (hand.tracking.joint_limits; "
@@ -554,6 +560,8 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
                     "natural_prior_adapt must be < 1 without natural_prior_adapt_within (it "
                     f"splits the covariance), got {self.natural_prior_adapt}"
                 )
+            if self.natural_prior_dof is not None and self.natural_prior <= 0:
+                raise ValueError("natural_prior_dof needs natural_prior > 0 (the prior it shapes)")
             return self
 
     def edge_silhouette(
@@ -569,6 +577,7 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
         natural_prior_adapt: float,
         natural_prior_adapt_within: float | None,
         natural_prior_adapt_frames: float,
+        natural_prior_dof: float | None,
         joint_limits: bool,
         keypoints: float,
         keypoint_sigma_px: float,
@@ -592,10 +601,12 @@ def _edge_silhouette_entry(params_model: ParamsModelBuilder) -> tuple[Any, type]
                 potentials.append(SubjectAdaptivePrior(
                     state_space, mean, cov, natural_prior, groups, between=natural_prior_adapt,
                     within=natural_prior_adapt_within,
-                    frames_per_observation=natural_prior_adapt_frames,
+                    frames_per_observation=natural_prior_adapt_frames, dof=natural_prior_dof,
                 ))  # fmt: skip
             else:
-                potentials.append(NaturalPosePrior(state_space, mean, cov, natural_prior, groups))
+                potentials.append(NaturalPosePrior(
+                    state_space, mean, cov, natural_prior, groups, dof=natural_prior_dof
+                ))  # fmt: skip
         if joint_limits:
             potentials.append(JointLimits(state_space, model.lower, model.upper, groups))
         prior = None

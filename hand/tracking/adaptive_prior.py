@@ -87,6 +87,9 @@ class SubjectAdaptivePrior(NaturalPosePrior):
     frames_per_observation
         ``tau >= 1``: how many consecutive frames count as one independent observation of
         the hand's offset (they are correlated; 30 frames, a second of video, by default).
+    dof
+        As in :class:`NaturalPosePrior`: a Student-t of the predictive's mean and curvature
+        instead of the Gaussian (``None``, the default).
 
     Examples
     --------
@@ -115,12 +118,11 @@ class SubjectAdaptivePrior(NaturalPosePrior):
         between: float,
         within: float | None = None,
         frames_per_observation: float = 30.0,
+        dof: float | None = None,
     ) -> None:
-        super().__init__(state_space, mean, cov, weight, groups)
+        super().__init__(state_space, mean, cov, weight, groups, dof)
         if not is_positive_number(between) or (within is None and not between < 1):
-            raise ValueError(
-                f"between must be a number > 0 (< 1 without within), got {between!r}"
-            )
+            raise ValueError(f"between must be a number > 0 (< 1 without within), got {between!r}")
         if not (is_positive_number(frames_per_observation) and frames_per_observation >= 1):
             raise ValueError(
                 f"frames_per_observation must be a finite number >= 1, got "

@@ -19,15 +19,24 @@ For partitioned sampling the quadratic form splits exactly into ordered parts: p
 is the conditional term of group ``j`` given the groups before it,
 ``-w/2 (u_j^T L_jj u_j + 2 sum_{i<j} u_j^T L_ji u_i)`` with ``u = theta - mu`` and
 ``L = C^-1``; the parts sum to the full log density.
+
+With ``dof = nu`` the Gaussian becomes a multivariate Student-t of the same curvature at
+the mean, ``log pi = const - (nu + J)/2 log(1 + m^2 / (nu + J))`` with ``m^2 = u^T L u``
+(the t density of scale ``C (nu + J) / nu``; Kotz & Nadarajah 2004). Near the mean it is the
+Gaussian; far from it the penalty grows like ``log m^2`` instead of ``m^2 / 2``, so a hand
+that holds an unusual posture for a while pays a bounded price for it rather than one that
+outweighs the image. The t does not split into ordered parts, so it has one part.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from hand._checks import positive_number
 from smc.gaussian import LOG_2PI, check_covariance
 
 __all__ = ["NaturalPosePrior", "ppca_covariance", "joint_groups", "states_joint_angles"]
@@ -102,6 +111,10 @@ class NaturalPosePrior:
         ``w >= 0``, the prior's weight in log space (0 switches it off).
     groups
         Ordered groups of joint indices for :meth:`log_density_parts` (default: one part).
+    dof
+        ``nu > 0``: a Student-t of the same curvature at the mean instead of the Gaussian
+        (heavy tails; see the module notes). ``None`` (default): the Gaussian. With it,
+        :meth:`log_density_parts` needs at most one non-empty group.
 
     Examples
     --------
@@ -122,6 +135,7 @@ class NaturalPosePrior:
         cov: np.ndarray,
         weight: float = 1.0,
         groups: Sequence[Sequence[int]] | None = None,
+        dof: float | None = None,
     ) -> None:
         n_joints = state_space.n_joints
         mean = np.asarray(mean, dtype=float).reshape(-1)
@@ -138,6 +152,14 @@ class NaturalPosePrior:
         self.precision = np.linalg.inv(cov)
         self._log_norm = -0.5 * n_joints * LOG_2PI - float(np.log(np.diag(chol)).sum())
         self.groups = joint_groups(groups, n_joints)
+        self.dof = None if dof is None else positive_number(dof, "dof")
+        # the t's normaliser minus the Gaussian's, for a scale of C (nu + J) / nu
+        self._t_offset = 0.0
+        if self.dof is not None:
+            r = self.dof + n_joints
+            self._t_offset = (
+                math.lgamma(r / 2) - math.lgamma(self.dof / 2) - 0.5 * n_joints * math.log(r / 2)
+            )
 
     @property
     def dim(self) -> int:
@@ -152,11 +174,25 @@ class NaturalPosePrior:
         """``w log N(theta(x); mu, C)`` for every state, ``(N,)``."""
         deviation = self._deviation(states)
         quad = np.einsum("ni,ij,nj->n", deviation, self.precision, deviation)
-        return self.weight * (self._log_norm - 0.5 * quad)
+        if self.dof is None:
+            return self.weight * (self._log_norm - 0.5 * quad)
+        r = self.dof + self.mean.size
+        return self.weight * (self._log_norm + self._t_offset - 0.5 * r * np.log1p(quad / r))
 
     def log_density_parts(self, states: np.ndarray) -> np.ndarray:
         """``(N, K)`` ordered conditional parts (the normaliser in part 0); rows sum to
         :meth:`log_density` when the groups cover every joint."""
+        if self.dof is not None:
+            filled = [part for part, group in enumerate(self.groups) if group.size]
+            if len(filled) > 1:
+                raise ValueError(
+                    "a Student-t natural prior (dof) does not split into ordered parts: "
+                    f"give it one group, not {len(filled)} (e.g. a tempered, not a "
+                    "partitioned, update)"
+                )
+            out = np.zeros((np.asarray(states).shape[0], len(self.groups)))
+            out[:, filled[0] if filled else 0] = self.log_density(states)
+            return out
         deviation = self._deviation(states)
         out = np.zeros((deviation.shape[0], len(self.groups)))
         done = np.zeros(0, dtype=np.int64)
