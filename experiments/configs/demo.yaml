@@ -83,7 +83,7 @@ methods:
   - name: recommended
     state_space: config
     motion_model: {name: k12}
-    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,

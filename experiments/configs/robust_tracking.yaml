@@ -99,11 +99,15 @@ methods:
   # the track was lost. Between-hand variance 0.5 C, within-hand C: the prior moves to the
   # hand's mean and is never sharper than the shared one (splitting C instead, 0.4 / 0.6,
   # also held all 24 pilot runs, but its sharper prior outweighed an image that preferred
-  # the truth where a hand changed posture; docs/results.md).
+  # the truth where a hand changed posture; docs/results.md). The random walk moves 5
+  # degrees a frame (one in ten steps 20): the losses that remained came where a hand
+  # flexed its fingers by 6-8 degrees a frame for 20 frames, and a walk of 3 lagged behind
+  # (pilots over these eight recordings, eight held-out ones and six more seeds of the two
+  # that were lost: 5 of 52 runs lost at 3 degrees, 2 at 4 and 2 at 5; docs/results.md).
   - name: recommended
     state_space: configuration
     motion_model: {name: k12}
-    prior: {name: heavy_tailed, params: {sigma_deg: 3.0, tail_prob: 0.1, tail_scale: 4.0}}
+    prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
@@ -111,7 +115,8 @@ methods:
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
-  # the same with the shared prior throughout (the recommended tracker until adaptation)
+  # the same with the shared prior throughout and the 3-degree walk (the recommended tracker
+  # until adaptation)
   - name: recommended_shared_prior
     state_space: configuration
     motion_model: {name: k12}
