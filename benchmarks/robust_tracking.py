@@ -11,6 +11,11 @@ generated section of ``docs/results.md``:
   and partial likelihoods counted, are the budget the methods are compared at);
 * per recording, each method's tracked fraction (mean over seeds) and its lost runs;
 * ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame;
+* the held-out check: ``--holdout-methods`` (default ``recommended``) on every other
+  test-subject recording (all but the eight and the four shipped excerpts: 28), with
+  ``--holdout-seeds`` seeds (default 2), unchanged settings; a table and its per-recording
+  tracked fractions. Settings are chosen on the eight, so this is what says whether they
+  carry over to recordings nobody looked at;
 * why each lost run of ``--diagnose`` (default: ``recommended`` and ``partitioned_20d``, the
   best trackers in the configuration and the joint space) was lost
   (:mod:`experiments.loss_diagnosis`): over the ten frames that define the loss, the
@@ -36,7 +41,9 @@ the aggregate summary incl. ``evals_per_frame``, ``tracked_fraction``,
 ``failed_runs``, ``wall_s``, ``loss_diagnosis`` (per diagnosed lost run: ``method``,
 ``seed``, ``sequence``, ``lost_at``, ``frames``, ``verdict`` and the medians
 ``median_target_gap``, ``median_image_gap``, ``median_prior_gap``,
-``median_exact_image_gap``, nats, truth minus estimate).
+``median_exact_image_gap``, nats, truth minus estimate), ``holdout`` (``recordings``,
+``seeds``, ``table``, ``per_recording``; absent with ``--holdout-methods ''``, ``--quick``
+or without the shared data).
 """
 
 from __future__ import annotations
@@ -100,6 +107,21 @@ def recordings(args: argparse.Namespace, work: Path) -> tuple[list[str], str]:
     return paths, f"{len(paths)} test-subject recordings: " + ", ".join(RECORDINGS)
 
 
+def heldout_recordings(work: Path) -> list[str]:
+    """The exported test recordings that neither the eight nor the shipped excerpts are."""
+    from hand.motion.fixtures import list_fixture_trajectories
+
+    skip = set(RECORDINGS) | set(list_fixture_trajectories())
+    return [str(p) for p in sorted((work / "trajectories").glob("s*.csv")) if p.stem not in skip]
+
+
+def summarise(ok: list[RunRecord], order: list[str]) -> tuple[dict, dict, list[str]]:
+    """Per-method summaries (in ``order``), per-recording figures and the recordings."""
+    summaries = method_summaries(ok)
+    summaries = {m: summaries[m] for m in order if m in summaries}
+    return summaries, per_recording(ok), sorted({p.sequence["name"] for p in ok})
+
+
 def per_recording(records: list[RunOutcome]) -> dict[str, dict[str, dict[str, Any]]]:
     """``{method: {recording: {tracked (mean over seeds), lost (runs), runs}}}``."""
     out: dict[str, dict[str, list[RunRecord]]] = {}
@@ -158,6 +180,20 @@ def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str])
     return "\n".join(lines) + "\n"
 
 
+def recording_rows(per: dict[str, dict[str, dict[str, Any]]], names: list[str]) -> str:
+    """Markdown: rows = recordings, columns = methods (for many recordings, few methods)."""
+    methods = list(per)
+    lines = ["| recording | " + " | ".join(methods) + " |", "|---" * (len(methods) + 1) + "|"]
+    for r in names:
+        cells = []
+        for m in methods:
+            c = per[m].get(r)
+            cells.append("-" if c is None else f"{100 * c['tracked']:.0f} %"
+                         + (f" ({c['lost']}/{c['runs']} lost)" if c["lost"] else ""))  # fmt: skip
+        lines.append(f"| {r} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def diagnose(records: list[RunRecord], out: Path, methods: list[str]) -> list[dict[str, Any]]:
     """:func:`experiments.loss_diagnosis.diagnose_folder` for the lost runs of ``methods``."""
     found = []
@@ -188,6 +224,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--diagnose", default=None,
                     help="comma-separated methods whose lost runs are diagnosed ('': none; "
                          "default: recommended and partitioned_20d, where they run)")  # fmt: skip
+    ap.add_argument("--holdout-methods", default="recommended",
+                    help="comma-separated methods also run on the 28 held-out recordings "
+                         "('': none)")  # fmt: skip
+    ap.add_argument("--holdout-seeds", type=int, default=2, help="seeds per held-out recording")
     ap.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE",
                     help="config override passed to every run (repeatable)")
     args = ap.parse_args(argv)
@@ -216,10 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     records = res.records
     ok = [p for p in records if isinstance(p, RunRecord)]
     failed = res.failed
-    summaries = method_summaries(ok)
-    summaries = {m.name: summaries[m.name] for m in cfg.methods if m.name in summaries}
-    per = per_recording(ok)
-    names = sorted({p.sequence["name"] for p in ok})
+    summaries, per, names = summarise(ok, [m.name for m in cfg.methods])
     table: dict[str, dict[str, Any]] = {}
     for m, s in summaries.items():
         a = dict(s.get("aggregate") or {})
@@ -248,14 +285,46 @@ def main(argv: list[str] | None = None) -> int:
         print("Lost runs: the per-frame target at the truth minus at the estimate (nats, "
               "median over the loss's frames)")  # fmt: skip
         print(format_diagnoses(diagnosis), end="")
+    holdout = None
+    held_methods = [m.strip() for m in args.holdout_methods.split(",") if m.strip()]
+    held_paths = [] if args.quick else heldout_recordings(out)
+    if held_methods and held_paths:
+        from experiments.loading import select_methods
+
+        held_seeds = list(range(args.holdout_seeds))
+        held_cfg = select_methods(
+            load_config("robust_tracking", [*overrides, f"seeds={held_seeds}"]), held_methods
+        )
+        held = run_sweep(held_cfg, out / "holdout", [{"sequence.path": held_paths}],
+                         executor=args.executor, workers=args.workers, address=args.address,
+                         progress=True)  # fmt: skip
+        held_ok = [p for p in held.records if isinstance(p, RunRecord)]
+        failed = [*failed, *held.failed]
+        h_sum, h_per, h_names = summarise(held_ok, held_methods)
+        h_table = {m: dict(s.get("aggregate") or {}) for m, s in h_sum.items()}
+        for m, a in h_table.items():
+            a["min_tracked_fraction"] = min(
+                (c["tracked"] for c in h_per.get(m, {}).values()), default=None
+            )
+        holdout = {"recordings": h_names, "seeds": held_seeds, "table": h_table,
+                   "per_recording": h_per, "text": format_table(h_sum),
+                   "ran": len(held.ran), "runs": len(held.records)}  # fmt: skip
+        print(f"held out: {len(h_names)} recordings, seeds {held_seeds}")
+        print(holdout["text"], end="")
+        print(recording_rows(h_per, h_names), end="")
     if failed:
         print(f"{len(failed)} runs failed, e.g. {failed[0].error}")
     wall = time.perf_counter() - t0
-    print(f"{len(res.ran)} runs executed now ({len(records)} in all), {wall:.0f} s; "
-          f"sweep in {out}")  # fmt: skip
+    ran, total = len(res.ran), len(records)
+    if holdout is not None:
+        ran, total = ran + holdout["ran"], total + holdout["runs"]
+    print(f"{ran} runs executed now ({total} in all), {wall:.0f} s; sweep in {out}")
     figures = {"recordings": names, "source": note, "seeds": seeds, "frames": frames,
                "table": table, "per_recording": per, "failed_runs": len(failed),
                "wall_s": wall, "loss_diagnosis": diagnosis}  # fmt: skip
+    if holdout is not None:
+        figures["holdout"] = {k: holdout[k] for k in ("recordings", "seeds", "table",
+                                                      "per_recording")}  # fmt: skip
     if args.json:
         write_json(args.json, figures)
     if not args.no_docs and not args.quick:
@@ -289,6 +358,16 @@ def main(argv: list[str] | None = None) -> int:
                 "it; `representation` only the exact truth beats the estimate on the image; "
                 "`image` the image terms prefer the wrong pose even over the exact truth.",
                 "", format_diagnoses(diagnosis).rstrip("\n")]),
+            *([] if holdout is None else [
+                "", f"**Held out.** {', '.join(f'`{m}`' for m in held_methods)} with the same "
+                f"settings on the {len(holdout['recordings'])} other test-subject recordings "
+                "(every one but the eight above and the four shipped excerpts, which were "
+                f"used while designing the trackers), {len(holdout['seeds'])} seeds each "
+                "(`--holdout-methods`, `--holdout-seeds`):", "",
+                holdout["text"].rstrip("\n"), "",
+                "Per held-out recording: tracked fraction, mean over seeds (lost runs).", "",
+                recording_rows(holdout["per_recording"], holdout["recordings"]).rstrip("\n"),
+            ]),
         ])  # fmt: skip
         print(f"wrote {_write_section(args.docs, section, BEGIN, END)} and {img}")
     return 1 if failed else 0
