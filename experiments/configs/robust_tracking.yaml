@@ -100,10 +100,9 @@ methods:
   # hand's mean and is never sharper than the shared one (splitting C instead, 0.4 / 0.6,
   # also held all 24 pilot runs, but its sharper prior outweighed an image that preferred
   # the truth where a hand changed posture; docs/results.md). The random walk moves 5
-  # degrees a frame (one in ten steps 20): the losses that remained came where a hand
-  # flexed its fingers by 6-8 degrees a frame for 20 frames, and a walk of 3 lagged behind
-  # (pilots over these eight recordings, eight held-out ones and six more seeds of the two
-  # that were lost: 5 of 52 runs lost at 3 degrees, 2 at 4 and 2 at 5; docs/results.md).
+  # degrees a frame (one in ten steps 20) rather than 3: fingertips 0.7-0.9 px closer on
+  # three sets of recordings (0.2 on a fourth); as many runs lost (7 of 68 either way, over these
+  # eight recordings, 16 others and six more seeds of two; docs/results.md).
   - name: recommended
     state_space: configuration
     motion_model: {name: k12}

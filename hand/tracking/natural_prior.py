@@ -24,8 +24,9 @@ With ``dof = nu`` the Gaussian becomes a multivariate Student-t of the same curv
 the mean, ``log pi = const - (nu + J)/2 log(1 + m^2 / (nu + J))`` with ``m^2 = u^T L u``
 (the t density of scale ``C (nu + J) / nu``; Kotz & Nadarajah 2004). Near the mean it is the
 Gaussian; far from it the penalty grows like ``log m^2`` instead of ``m^2 / 2``, so a hand
-that holds an unusual posture for a while pays a bounded price for it rather than one that
-outweighs the image. The t does not split into ordered parts, so it has one part.
+in an unusual posture pays a price that grows slowly with how unusual it is, rather than
+one that soon outweighs the image. The t does not split into ordered parts, so it has one
+part.
 """
 
 from __future__ import annotations
@@ -171,7 +172,7 @@ class NaturalPosePrior:
         return states_joint_angles(self.state_space, states) - self.mean
 
     def log_density(self, states: np.ndarray) -> np.ndarray:
-        """``w log N(theta(x); mu, C)`` for every state, ``(N,)``."""
+        """``w log N(theta(x); mu, C)`` (the t with ``dof``) for every state, ``(N,)``."""
         deviation = self._deviation(states)
         quad = np.einsum("ni,ij,nj->n", deviation, self.precision, deviation)
         if self.dof is None:
