@@ -115,11 +115,23 @@ def heldout_recordings(work: Path) -> list[str]:
     return [str(p) for p in sorted((work / "trajectories").glob("s*.csv")) if p.stem not in skip]
 
 
-def summarise(ok: list[RunRecord], order: list[str]) -> tuple[dict, dict, list[str]]:
-    """Per-method summaries (in ``order``), per-recording figures and the recordings."""
+def summarise(ok: list[RunRecord], order: list[str]) -> tuple[dict, dict, dict, list[str]]:
+    """Per-method summaries (in ``order``), their aggregates with the worst recording's
+    tracked fraction and the tip error in hand lengths, per-recording figures and the
+    recordings."""
     summaries = method_summaries(ok)
     summaries = {m: summaries[m] for m in order if m in summaries}
-    return summaries, per_recording(ok), sorted({p.sequence["name"] for p in ok})
+    per = per_recording(ok)
+    table: dict[str, dict[str, Any]] = {}
+    for m, s in summaries.items():
+        a = dict(s.get("aggregate") or {})
+        a["min_tracked_fraction"] = min((c["tracked"] for c in per.get(m, {}).values()),
+                                        default=None)  # fmt: skip
+        hl = np.mean([p.sequence["hand_length_px"] for p in ok if p.method == m])
+        tip = a.get("mean_tip_error_px")
+        a["tip_error_hl"] = None if tip is None else float(tip / hl)
+        table[m] = a
+    return summaries, table, per, sorted({p.sequence["name"] for p in ok})
 
 
 def per_recording(records: list[RunOutcome]) -> dict[str, dict[str, dict[str, Any]]]:
@@ -167,16 +179,18 @@ def evals_plot(table: dict[str, dict[str, Any]], path: Path) -> None:
     plt.close(fig)
 
 
+def _cell(c: dict[str, Any] | None) -> str:
+    """One recording's cell: tracked fraction (lost runs), or ``-`` where it did not run."""
+    if c is None:
+        return "-"
+    return f"{100 * c['tracked']:.0f} %" + (f" ({c['lost']}/{c['runs']} lost)" if c["lost"] else "")
+
+
 def recording_table(per: dict[str, dict[str, dict[str, Any]]], names: list[str]) -> str:
     """Markdown: rows = methods, columns = recordings, cells = tracked (lost runs)."""
     lines = ["| method | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
     for m, recs in per.items():
-        cells = []
-        for r in names:
-            c = recs.get(r)
-            cells.append("-" if c is None else f"{100 * c['tracked']:.0f} %"
-                         + (f" ({c['lost']}/{c['runs']} lost)" if c["lost"] else ""))  # fmt: skip
-        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append(f"| {m} | " + " | ".join(_cell(recs.get(r)) for r in names) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -185,12 +199,7 @@ def recording_rows(per: dict[str, dict[str, dict[str, Any]]], names: list[str]) 
     methods = list(per)
     lines = ["| recording | " + " | ".join(methods) + " |", "|---" * (len(methods) + 1) + "|"]
     for r in names:
-        cells = []
-        for m in methods:
-            c = per[m].get(r)
-            cells.append("-" if c is None else f"{100 * c['tracked']:.0f} %"
-                         + (f" ({c['lost']}/{c['runs']} lost)" if c["lost"] else ""))  # fmt: skip
-        lines.append(f"| {r} | " + " | ".join(cells) + " |")
+        lines.append(f"| {r} | " + " | ".join(_cell(per[m].get(r)) for m in methods) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -256,16 +265,7 @@ def main(argv: list[str] | None = None) -> int:
     records = res.records
     ok = [p for p in records if isinstance(p, RunRecord)]
     failed = res.failed
-    summaries, per, names = summarise(ok, [m.name for m in cfg.methods])
-    table: dict[str, dict[str, Any]] = {}
-    for m, s in summaries.items():
-        a = dict(s.get("aggregate") or {})
-        recs = per.get(m, {})
-        a["min_tracked_fraction"] = min((c["tracked"] for c in recs.values()), default=None)
-        hl = np.mean([p.sequence["hand_length_px"] for p in ok if p.method == m])
-        tip = a.get("mean_tip_error_px")
-        a["tip_error_hl"] = None if tip is None else float(tip / hl)
-        table[m] = a
+    summaries, table, per, names = summarise(ok, [m.name for m in cfg.methods])
     text = format_table(summaries)
     print(f"recordings: {note}; seeds {seeds}; frames {frames or 'all (<= 300)'}")
     print(text, end="")
@@ -300,12 +300,7 @@ def main(argv: list[str] | None = None) -> int:
                          progress=True)  # fmt: skip
         held_ok = [p for p in held.records if isinstance(p, RunRecord)]
         failed = [*failed, *held.failed]
-        h_sum, h_per, h_names = summarise(held_ok, held_methods)
-        h_table = {m: dict(s.get("aggregate") or {}) for m, s in h_sum.items()}
-        for m, a in h_table.items():
-            a["min_tracked_fraction"] = min(
-                (c["tracked"] for c in h_per.get(m, {}).values()), default=None
-            )
+        h_sum, h_table, h_per, h_names = summarise(held_ok, held_methods)
         holdout = {"recordings": h_names, "seeds": held_seeds, "table": h_table,
                    "per_recording": h_per, "text": format_table(h_sum),
                    "ran": len(held.ran), "runs": len(held.records)}  # fmt: skip

@@ -108,8 +108,7 @@ class CombinedLikelihood:
         """Pass the filter's weighted set on to a state prior that adapts to the track
         (:class:`smc.interfaces.Recentred`, e.g.
         :class:`hand.tracking.adaptive_prior.SubjectAdaptivePrior`)."""
-        if self.prior is not None:
-            recenter_parts([self.prior], particles)
+        recenter_parts([self.prior], particles)  # skips None: it has no recenter
 
     def log_likelihood(self, states: np.ndarray, observation: Any) -> np.ndarray:
         """``sum_i w_i log p_i(z | states[n])``: ``(N, D) -> (N,)``."""
