@@ -468,6 +468,7 @@ LATER_DEFAULTS: dict[tuple[str, str], Any] = {
     ("likelihood.edge_silhouette", "natural_prior_adapt_within"): None,
     ("likelihood.edge_silhouette", "natural_prior_adapt_frames"): 30.0,
     ("likelihood.edge_silhouette", "natural_prior_dof"): None,
+    ("proposal.manifold", "anchor"): "manifold",
 }
 
 

@@ -240,12 +240,14 @@ def _manifold(
     defensive_fraction: float = 0.05,
     defensive_sigma_deg: float | None = None,
     basis_tolerance: float = 0.05,
+    anchor: str = "manifold",
 ) -> Any:
     """The paper's manifold sampler (along the nearest manifold between basis configurations).
 
     ``s' ~ N(s, sigma^2)`` along the nearest manifold, then ``N(A X~, Sigma_1)`` with
     ``Sigma_1`` from ``sigma_deg``; a ``defensive_fraction`` of random-walk children with
-    ``defensive_sigma_deg`` (default ``sigma_deg``).
+    ``defensive_sigma_deg`` (default ``sigma_deg``). ``anchor: parent`` steps parallel to
+    the nearest manifold from the parent instead of snapping onto it.
     """
 
     cov = articulation_cov(state_space, sigma_deg)
@@ -263,6 +265,7 @@ def _manifold(
         defensive_fraction=defensive_fraction,
         defensive_cov=dcov,
         basis_tolerance=basis_tolerance,
+        anchor=anchor,
     )
 
 

@@ -193,4 +193,25 @@ methods:
     likelihood: {name: edge_silhouette, params: {natural_prior: 4.0, temperature: 4.0}}
     n_particles: 800
     ess_threshold: 1.0
+  # The paper's manifold proposal with `recommended`'s prior, dynamics and update at <= 1000
+  # evaluations a frame (140 particles, up to 3 stages of 2 moves), its walk starting at the
+  # parent and stepping parallel to the nearest manifold (anchor: parent) rather than
+  # snapping onto it: the test subjects' hands lie off the manifolds, and children snapped
+  # onto them are far from their parents, so the dynamics' weights discard them (snapped,
+  # the same tracker lost 11 of 24 runs with 20 % defensive children; docs/results.md).
+  - name: manifold_parallel
+    state_space: configuration
+    motion_model: {name: k12}
+    prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
+    proposal:
+      name: manifold
+      params: {anchor: parent, sigma: 0.2, sigma_deg: 4.0, sigma_translation_px: 2.0,
+               defensive_fraction: 0.3, defensive_sigma_deg: 5.0}
+    likelihood:
+      name: edge_silhouette
+      params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
+               temperature: 4.0, edge: {exclusion: 3}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 3}}
+    n_particles: 140
+    ess_threshold: 1.0
 output: {plots: true, animation: true}

@@ -30,6 +30,19 @@ this is the equal-weight mixture over its edges (all with mean ``A b``). Hence
 It is *not* the paper's joint density of ``(s', X')``, which is not a density over ``X'``.
 The rank-one covariances are handled by Sherman-Morrison in whitened coordinates, so the
 pairwise ``(M, N)`` density costs a few matrix products.
+
+Steps along the manifold from the parent (``anchor="parent"``)
+---------------------------------------------------------------
+The paper's walk snaps every child onto its manifold: for a hand that lies off the learned
+manifolds (the test subjects' median frame is 9.5 degrees RMS from the nearest) the children
+land where the dynamics ``p(x' | x)`` find them improbable, and the importance weights
+discard them. With ``anchor="parent"`` the child keeps the parent's
+offset from the manifold and moves *parallel* to it:
+``X~ = X + (s' - s) (b_i - b_j)``, ``X' ~ N(A X~, Sigma_1)``, so the manifold (its
+direction of natural motion between two basis configurations) shapes the step but does not
+confine the state. Marginalising ``s'`` as above, each candidate edge gives
+``N(A X, Sigma_1 + sigma^2 A d d^T A^T)``; at a basis, the equal-weight mixture over its
+edges. The edge choice and the defensive mixture are as above.
 """
 
 from __future__ import annotations
@@ -47,7 +60,10 @@ from smc.gaussian import GaussianKernel, check_covariance, covariance_from_sigma
 from smc.logmath import log_add_exp
 from smc.weighting import default_block_size, in_row_blocks
 
-__all__ = ["ManifoldProposal", "RandomSearchProposal"]
+__all__ = ["ANCHORS", "ManifoldProposal", "RandomSearchProposal"]
+
+#: Where the manifold walk starts: on the manifold (the paper's) or at the parent.
+ANCHORS = ("manifold", "parent")
 
 
 def _check_states(x: np.ndarray, dim: int, name: str) -> np.ndarray:
@@ -87,6 +103,9 @@ class ManifoldProposal:
     basis_tolerance
         A parent whose projection is within this ``s``-distance of a segment end is at that
         basis and switches manifold (default 0.05).
+    anchor
+        ``"manifold"`` (the paper's walk, on the manifold) or ``"parent"`` (steps parallel to
+        the nearest manifold from the parent itself; see the module docstring).
 
     Examples
     --------
@@ -110,6 +129,7 @@ class ManifoldProposal:
         defensive_fraction: float = 0.05,
         defensive_cov: np.ndarray | None = None,
         basis_tolerance: float = 0.05,
+        anchor: str = "manifold",
     ) -> None:
         if not isinstance(state_space, StateSpace):
             raise TypeError(f"state_space must be a StateSpace, got {type(state_space).__name__}")
@@ -138,6 +158,9 @@ class ManifoldProposal:
         if not 0.0 <= basis_tolerance < 0.5:
             raise ValueError(f"basis_tolerance must be in [0, 0.5), got {basis_tolerance}")
         self.basis_tolerance = float(basis_tolerance)
+        if anchor not in ANCHORS:
+            raise ValueError(f"anchor must be one of {ANCHORS}, got {anchor!r}")
+        self.anchor = anchor
         self._locate_memo: tuple | None = None  # see locate()
         self._precompute()
 
@@ -295,8 +318,10 @@ class ManifoldProposal:
             first[switching], second[switching] = here, other
             position = position.copy()
             position[switching] = 1.0
-        new_position = position + position_steps
-        on_line = second + new_position[:, None] * (first - second)
+        if self.anchor == "parent":
+            on_line = art + position_steps[:, None] * (first - second)
+        else:
+            on_line = second + (position + position_steps)[:, None] * (first - second)
         art_manifold = on_line @ self.drift.T + manifold_noise @ self._manifold_noise.chol.T
         art_defensive = art + defensive_noise @ self._defensive.chol.T
         defensive = (defensive_draw < self.defensive_fraction)[:, None]
@@ -319,34 +344,64 @@ class ManifoldProposal:
         quad -= self._rank_one_factor[edge] * along * along
         return self._edge_log_norm[edge] - 0.5 * quad
 
-    def _interior_means(self, edge: np.ndarray, position: np.ndarray) -> np.ndarray:
-        """Whitened means ``L^-1 A (s b_i + (1 - s) b_j)`` of interior parents, ``(C, k)``."""
+    def _interior_means(
+        self, edge: np.ndarray, position: np.ndarray, white_anchor: np.ndarray | None
+    ) -> np.ndarray:
+        """Whitened means of interior parents, ``(C, k)``.
+
+        ``L^-1 A (s b_i + (1 - s) b_j)`` on the manifold, or the parents' own whitened
+        ``L^-1 A X`` (``white_anchor``) with ``anchor="parent"``.
+        """
+        if white_anchor is not None:
+            return white_anchor
         return self._white_bases[self.edges[edge, 1]] + position[:, None] * self._white_dirs[edge]
 
+    def _white_anchor(self, articulation: np.ndarray) -> np.ndarray | None:
+        """``L^-1 A X`` of the parents when the walk starts at them, else ``None``."""
+        if self.anchor != "parent":
+            return None
+        return self._manifold_noise.whiten(articulation @ self.drift.T)
+
     def _manifold_pairwise(
-        self, white_new: np.ndarray, edge: np.ndarray, position: np.ndarray, at_basis: np.ndarray
+        self,
+        white_new: np.ndarray,
+        edge: np.ndarray,
+        position: np.ndarray,
+        at_basis: np.ndarray,
+        white_anchor: np.ndarray | None,
     ) -> np.ndarray:
         """Pairwise manifold-component log density ``(M, N)``."""
         out = np.empty((white_new.shape[0], edge.shape[0]))
         inner = at_basis < 0
         if np.any(inner):
-            white_means = self._interior_means(edge[inner], position[inner])
+            white_means = self._interior_means(
+                edge[inner], position[inner], None if white_anchor is None else white_anchor[inner]
+            )
             out[:, inner] = self._edge_terms(white_new, white_means, edge[inner])
         if np.any(~inner):
-            used, inverse = np.unique(at_basis[~inner], return_inverse=True)
-            out[:, ~inner] = self._basis_mixture(white_new, used)[:, inverse]
+            if white_anchor is None:  # the walk starts at the basis: one column per basis
+                used, inverse = np.unique(at_basis[~inner], return_inverse=True)
+                mix = self._basis_mixture(white_new, self._white_bases[used], used)
+                out[:, ~inner] = mix[:, inverse]
+            else:
+                out[:, ~inner] = self._basis_mixture(
+                    white_new, white_anchor[~inner], at_basis[~inner]
+                )
         return out
 
-    def _basis_mixture(self, white_new: np.ndarray, used: np.ndarray) -> np.ndarray:
-        """``(M, len(used))``: equal-weight mixture over the edges at each used basis."""
-        edges_at = self._edges_at[used]  # (B, width)
+    def _basis_mixture(
+        self, white_new: np.ndarray, white_means: np.ndarray, basis: np.ndarray
+    ) -> np.ndarray:
+        """``(M, B)``: equal-weight mixture over the edges at each ``basis``, all centred on
+        its row of ``white_means`` (the basis itself, or the parent with ``anchor="parent"``)."""
+        edges_at = self._edges_at[basis]  # (B, width)
         valid = edges_at >= 0
-        flat_basis = np.repeat(used, edges_at.shape[1])[valid.ravel()]
+        flat_row = np.repeat(np.arange(basis.shape[0]), edges_at.shape[1])[valid.ravel()]
         flat_edge = edges_at[valid]
-        vals = self._edge_terms(white_new, self._white_bases[flat_basis], flat_edge)  # (M, C)
+        vals = self._edge_terms(white_new, white_means[flat_row], flat_edge)  # (M, C)
         full = np.full((white_new.shape[0],) + edges_at.shape, -np.inf)
         full[:, valid] = vals
-        return logsumexp(full, axis=2) - np.log(self.degree[used])
+        return logsumexp(full, axis=2) - np.log(self.degree[basis])
 
     def _mix(
         self, pose_term: np.ndarray, manifold_term: np.ndarray, defensive_term: np.ndarray
@@ -376,6 +431,7 @@ class ManifoldProposal:
             at_basis,
             self._pose.whiten(parents[:, :pose_dim]),
             self._defensive.whiten(parents[:, pose_dim:]),
+            self._white_anchor(parents[:, pose_dim:]),
         )
         self._parent_memo = (parents.copy(), out)
         return out
@@ -387,7 +443,7 @@ class ManifoldProposal:
         dim, pose_dim = self.state_space.dim, self.state_space.pose_dim
         new = _check_states(new, dim, "new")
         parents = _check_states(parents, dim, "parents")
-        edge, position, at_basis, white_pose, white_walk = self._parent_side(parents)
+        edge, position, at_basis, white_pose, white_walk, white_anchor = self._parent_side(parents)
 
         def block(new_rows: np.ndarray) -> np.ndarray:
             pose_term = self._pose.log_norm - 0.5 * sq_dist(
@@ -399,7 +455,9 @@ class ManifoldProposal:
                     self._defensive.whiten(new_rows[:, pose_dim:]), white_walk
                 )
             white_new = self._manifold_noise.whiten(new_rows[:, pose_dim:])
-            manifold_term = self._manifold_pairwise(white_new, edge, position, at_basis)
+            manifold_term = self._manifold_pairwise(
+                white_new, edge, position, at_basis, white_anchor
+            )
             return self._mix(pose_term, manifold_term, defensive_term)
 
         return in_row_blocks(
@@ -422,11 +480,14 @@ class ManifoldProposal:
             new[:, pose_dim:], parents[:, pose_dim:]
         )
         edge, position, at_basis = self.locate(parents[:, pose_dim:])
+        white_anchor = self._white_anchor(parents[:, pose_dim:])
         white_new = self._manifold_noise.whiten(new[:, pose_dim:])
         manifold_term = np.empty(new.shape[0])
         inner = at_basis < 0
         if np.any(inner):
-            white_means = self._interior_means(edge[inner], position[inner])
+            white_means = self._interior_means(
+                edge[inner], position[inner], None if white_anchor is None else white_anchor[inner]
+            )
             manifold_term[inner] = self._edge_terms_paired(
                 white_new[inner], white_means, edge[inner]
             )
@@ -435,9 +496,8 @@ class ManifoldProposal:
             edges_at = self._edges_at[basis]  # (n, width)
             valid = edges_at >= 0
             rows = np.repeat(np.arange(basis.shape[0]), edges_at.shape[1])[valid.ravel()]
-            vals = self._edge_terms_paired(
-                white_new[~inner][rows], self._white_bases[basis[rows]], edges_at[valid]
-            )
+            centres = self._white_bases[basis] if white_anchor is None else white_anchor[~inner]
+            vals = self._edge_terms_paired(white_new[~inner][rows], centres[rows], edges_at[valid])
             full = np.full(edges_at.shape, -np.inf)
             full[valid] = vals
             manifold_term[~inner] = logsumexp(full, axis=1) - np.log(self.degree[basis])

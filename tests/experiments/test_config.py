@@ -92,6 +92,12 @@ def test_settings_added_later_keep_the_hash_of_configs_written_before_them(tmp_p
     chain = "methods.cond.update.params.chain_length=5"
     waste_free = load_config(write(tmp_path, BASE), [*tempered, chain])
     assert config_hash(waste_free) != config_hash(plain)
+    # the manifold proposal's anchor, at the paper's walk, is the proposal before it existed
+    data = cfg.model_dump(mode="json")
+    assert data["methods"][1]["proposal"]["params"].pop("anchor") == "manifold"
+    assert config_hash(data) == config_hash(cfg)
+    parallel = load_config(write(tmp_path, BASE), ["methods.man.proposal.params.anchor=parent"])
+    assert config_hash(parallel) != config_hash(cfg)
 
 
 MALFORMED = [

@@ -46,10 +46,10 @@ def _kalman(zs):
     return smc.kalman_filter(initial, oracle_prior, lik, zs)
 
 
-def _manifold():
+def _manifold(anchor="manifold"):
     return ManifoldProposal(
         SPACE, BASES, EDGES, sigma=0.3, cov=S2, A=A,
-        defensive_fraction=0.3, defensive_cov=2.0 * S2, basis_tolerance=0.1,
+        defensive_fraction=0.3, defensive_cov=2.0 * S2, basis_tolerance=0.1, anchor=anchor,
     )  # fmt: skip
 
 
@@ -68,11 +68,14 @@ def _check_means(res, kf):
     assert np.abs(z).max() < 6.0, np.abs(z).max()
 
 
-@pytest.mark.parametrize("weighting", ["marginal", "standard"])
-def test_manifold_proposal_matches_kalman_means(weighting):
+@pytest.mark.parametrize(
+    ("weighting", "anchor"),
+    [("marginal", "manifold"), ("standard", "manifold"), ("standard", "parent")],
+)
+def test_manifold_proposal_matches_kalman_means(weighting, anchor):
     zs = _data(0)
     kf = _kalman(zs)
-    res = _run(_manifold(), weighting, seed=1, zs=zs, n=1000)
+    res = _run(_manifold(anchor), weighting, seed=1, zs=zs, n=1000)
     _check_means(res, kf)
     np.testing.assert_allclose(res.covs[-1], kf.covs[-1], atol=0.08)
 

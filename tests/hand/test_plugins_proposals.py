@@ -51,8 +51,9 @@ def test_locate_switches_at_bases():
     assert at.tolist() == [-1, 1, 0, -1, -1]
 
 
-def test_pairwise_matches_explicit_mixture_and_paired():
-    q = _proposal()
+@pytest.mark.parametrize("anchor", ["manifold", "parent"])
+def test_pairwise_matches_explicit_mixture_and_paired(anchor):
+    q = _proposal(anchor=anchor)
     rng = np.random.default_rng(0)
     new = q.propose(PARENTS, None, rng, None)
     pair = q.log_density(new, PARENTS, None, None)
@@ -64,23 +65,30 @@ def test_pairwise_matches_explicit_mixture_and_paired():
         return multivariate_normal(A @ mean_point, c).logpdf(x)
 
     for n in range(len(PARENTS)):
+        # the paper's walk starts on the manifold; anchor="parent" at the parent itself
         if at[n] < 0:
             i, j = EDGES[e[n]]
-            man = comp(s[n] * BASES[i] + (1 - s[n]) * BASES[j], BASES[i] - BASES[j], new)
+            start = s[n] * BASES[i] + (1 - s[n]) * BASES[j]
+            start = PARENTS[n] if anchor == "parent" else start
+            man = comp(start, BASES[i] - BASES[j], new)
         else:
             b = at[n]
+            start = PARENTS[n] if anchor == "parent" else BASES[b]
             nb = [j if i == b else i for i, j in EDGES if b in (i, j)]
             man = np.log(
-                np.mean([np.exp(comp(BASES[b], BASES[b] - BASES[m], new)) for m in nb], axis=0)
+                np.mean([np.exp(comp(start, BASES[b] - BASES[m], new)) for m in nb], axis=0)
             )
         dfn = multivariate_normal(PARENTS[n], S1).logpdf(new)
         ref = np.logaddexp(np.log(0.9) + man, np.log(0.1) + dfn)
         np.testing.assert_allclose(pair[:, n], ref, rtol=1e-9, atol=1e-9)
 
 
-@pytest.mark.parametrize("parent", [0, 1, 2])
-def test_histogram_matches_density(parent):
-    q = _proposal(eps=0.2)
+@pytest.mark.parametrize(
+    ("parent", "anchor"),
+    [(0, "manifold"), (1, "manifold"), (2, "manifold"), (3, "parent"), (1, "parent")],
+)
+def test_histogram_matches_density(parent, anchor):
+    q = _proposal(eps=0.2, anchor=anchor)
     n = 200_000
     par = np.repeat(PARENTS[parent : parent + 1], n, axis=0)
     kids = q.propose(par, None, np.random.default_rng(10 + parent), None)
@@ -194,6 +202,8 @@ def test_manifold_proposal_rejects_bad_input():
         ManifoldProposal(SPACE, BASES[:, :1], EDGES, 0.1, S1)
     with pytest.raises(ValueError, match="defensive_fraction"):
         ManifoldProposal(SPACE, BASES, EDGES, 0.1, S1, defensive_fraction=1.0)
+    with pytest.raises(ValueError, match="anchor must be one of"):
+        ManifoldProposal(SPACE, BASES, EDGES, 0.1, S1, anchor="basis")
     with pytest.raises(ValueError, match="parents must be"):
         _proposal().propose(np.zeros((2, 3)), None, np.random.default_rng(0), None)
 
@@ -221,3 +231,18 @@ def test_random_search_in_configuration_space_projects_joint_cov():
     sp = StateSpace.configuration_space(tuple("abcdef"), np.zeros(6), basis, pose="none")
     q = RandomSearchProposal.from_joint_sigma(sp)
     np.testing.assert_allclose(q.cov, 25 * np.eye(2), atol=1e-12)
+
+
+def test_parent_anchor_keeps_the_offset_from_the_manifold():
+    """anchor="parent" moves parallel to the nearest manifold: with no diffusion and no
+    defensive children the step is along b_i - b_j only, and the parent's offset stays."""
+    q = ManifoldProposal(SPACE, BASES, EDGES, sigma=0.2, cov=1e-12 * np.eye(2),
+                         defensive_fraction=0.0, anchor="parent")  # fmt: skip
+    parent = np.array([[1.0, 0.4]])  # interior of edge (0, 1), 0.4 above it
+    kids = q.propose(np.repeat(parent, 500, axis=0), None, np.random.default_rng(3), None)
+    np.testing.assert_allclose(kids[:, 1], 0.4, atol=1e-4)  # the offset is kept
+    assert kids[:, 0].std() == pytest.approx(0.2 * 2.0, rel=0.1)  # sigma * |b_1 - b_0|
+    paper = ManifoldProposal(SPACE, BASES, EDGES, sigma=0.2, cov=1e-12 * np.eye(2),
+                             defensive_fraction=0.0)  # fmt: skip
+    on = paper.propose(np.repeat(parent, 500, axis=0), None, np.random.default_rng(3), None)
+    np.testing.assert_allclose(on[:, 1], 0.0, atol=1e-4)  # the paper's walk snaps onto it
