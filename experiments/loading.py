@@ -469,6 +469,7 @@ LATER_DEFAULTS: dict[tuple[str, str], Any] = {
     ("likelihood.edge_silhouette", "natural_prior_adapt_frames"): 30.0,
     ("likelihood.edge_silhouette", "natural_prior_dof"): None,
     ("proposal.manifold", "anchor"): "manifold",
+    ("proposal.manifold", "defensive"): "random_walk",
 }
 
 

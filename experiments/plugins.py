@@ -32,7 +32,7 @@ receives the previous frame's weighted set before each step, from
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -240,21 +240,31 @@ def _manifold(
     defensive_fraction: float = 0.05,
     defensive_sigma_deg: float | None = None,
     basis_tolerance: float = 0.05,
-    anchor: str = "manifold",
+    anchor: Literal["manifold", "parent"] = "manifold",
+    defensive: Literal["random_walk", "dynamics"] = "random_walk",
 ) -> Any:
     """The paper's manifold sampler (along the nearest manifold between basis configurations).
 
     ``s' ~ N(s, sigma^2)`` along the nearest manifold, then ``N(A X~, Sigma_1)`` with
     ``Sigma_1`` from ``sigma_deg``; a ``defensive_fraction`` of random-walk children with
     ``defensive_sigma_deg`` (default ``sigma_deg``). ``anchor: parent`` steps parallel to
-    the nearest manifold from the parent instead of snapping onto it.
+    the nearest manifold from the parent instead of snapping onto it. ``defensive:
+    dynamics`` draws the defensive children from the method's prior instead (the whole
+    state, bursts included: :class:`smc.MixtureProposal` of the bootstrap and the manifold
+    walk; ``defensive_sigma_deg`` does not apply).
     """
 
+    if defensive == "dynamics" and defensive_sigma_deg is not None:
+        raise ValueError("defensive_sigma_deg applies to defensive: random_walk only")
+    if defensive == "dynamics" and not 0.0 < defensive_fraction < 1.0:
+        raise ValueError(
+            f"defensive: dynamics needs defensive_fraction in (0, 1), got {defensive_fraction}"
+        )
     cov = articulation_cov(state_space, sigma_deg)
     dcov = (
         None if defensive_sigma_deg is None else articulation_cov(state_space, defensive_sigma_deg)
     )
-    return ManifoldProposal.from_model(
+    walk = ManifoldProposal.from_model(
         motion_model,
         state_space,
         sigma,
@@ -262,10 +272,15 @@ def _manifold(
         pose_cov=_pose_cov(
             state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         ),
-        defensive_fraction=defensive_fraction,
+        defensive_fraction=0.0 if defensive == "dynamics" else defensive_fraction,
         defensive_cov=dcov,
         basis_tolerance=basis_tolerance,
         anchor=anchor,
+    )
+    if defensive == "random_walk":
+        return walk
+    return smc.MixtureProposal(
+        [smc.BootstrapProposal(), walk], [defensive_fraction, 1.0 - defensive_fraction]
     )
 
 

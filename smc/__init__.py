@@ -26,6 +26,7 @@ from smc.interfaces import (
 from smc.kalman import KalmanResult, kalman_filter, rts_smoother
 from smc.likelihoods import LinearGaussianLikelihood, ProductLikelihood
 from smc.logmath import ess_from_log_weights, log_sum_exp, normalise_log_weights
+from smc.mixture_proposal import MixtureProposal
 from smc.observation_driven import ImportanceFunction, ObservationDrivenProposal
 from smc.particle_set import ParticleSet
 from smc.proposals import BootstrapProposal, GaussianRandomWalkProposal, proposes_from_prior
@@ -79,6 +80,7 @@ __all__ = [
     "ImportanceUpdate",
     "Initial",
     "KalmanResult",
+    "MixtureProposal",
     "Likelihood",
     "LinearGaussianLikelihood",
     "LinearGaussianPrior",

@@ -42,3 +42,34 @@ def test_a_shipped_model_takes_no_path(tiny_dir):
 
     with pytest.raises(ConfigError, match="motion_model.path applies to source 'file'"):
         load_config(tiny_dir / "tiny.yaml", ["methods.man.motion_model.path=m.json"])
+
+
+def test_manifold_proposal_options_build_what_they_name(tiny_dir):
+    """anchor: parent reaches the proposal; defensive: dynamics mixes the bootstrap (the
+    method's prior) with a manifold walk that has no random-walk children of its own."""
+    import pytest
+
+    import smc
+    from experiments.errors import ConfigError
+    from hand.tracking.proposals import ManifoldProposal
+
+    params = "methods.man.proposal.params"
+    cfg = load_config(tiny_dir / "tiny.yaml", [
+        *QUIET, f"{params}.anchor=parent", f"{params}.defensive=dynamics",
+        f"{params}.defensive_fraction=0.4",
+    ])  # fmt: skip
+    _, _, plugins = build_filter(build_scene(cfg), cfg.method("man"), 0)
+    q = plugins["proposal"]
+    assert isinstance(q, smc.MixtureProposal)
+    assert isinstance(q.components[0], smc.BootstrapProposal)
+    walk = q.components[1]
+    assert isinstance(walk, ManifoldProposal)
+    assert (walk.anchor, walk.defensive_fraction) == ("parent", 0.0)
+    np.testing.assert_allclose(q.weights, [0.4, 0.6])
+    with pytest.raises(ConfigError, match="anchor"):
+        load_config(tiny_dir / "tiny.yaml", [f"{params}.anchor=basis"])
+    both = load_config(tiny_dir / "tiny.yaml", [
+        *QUIET, f"{params}.defensive=dynamics", f"{params}.defensive_sigma_deg=5",
+    ])  # fmt: skip
+    with pytest.raises(ValueError, match="defensive_sigma_deg applies to defensive: random_walk"):
+        build_filter(build_scene(both), both.method("man"), 0)
