@@ -11,7 +11,8 @@ generated section of ``docs/results.md``:
   and partial likelihoods counted, are the budget the methods are compared at);
 * per recording, each method's tracked fraction (mean over seeds) and its lost runs;
 * ``docs/images/tracked_vs_evals.png``: tracked fraction against evaluations per frame;
-* the held-out check: ``--holdout-methods`` (default ``recommended``) on every other
+* the held-out check: ``--holdout-methods`` (default ``recommended`` and
+  ``manifold_parallel``, the tracker and the manifold-proposal variant with targets) on every other
   test-subject recording (all but the eight and the four shipped excerpts: 28), with
   ``--holdout-seeds`` seeds (default 2), unchanged settings; a table and its per-recording
   tracked fractions. Settings are chosen on the eight, so this is what says whether they
@@ -233,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--diagnose", default=None,
                     help="comma-separated methods whose lost runs are diagnosed ('': none; "
                          "default: recommended and partitioned_20d, where they run)")  # fmt: skip
-    ap.add_argument("--holdout-methods", default="recommended",
+    ap.add_argument("--holdout-methods", default="recommended,manifold_parallel",
                     help="comma-separated methods also run on the 28 held-out recordings "
                          "('': none)")  # fmt: skip
     ap.add_argument("--holdout-seeds", type=int, default=2, help="seeds per held-out recording")

@@ -84,6 +84,10 @@ methods:
     state_space: config
     motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
+    proposal:
+      name: manifold
+      params: {anchor: parent, sigma: 0.2, sigma_deg: 4.0, sigma_translation_px: 2.0,
+               defensive_fraction: 0.3, defensive_sigma_deg: 5.0}
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,

@@ -102,8 +102,31 @@ methods:
   # the truth where a hand changed posture; docs/results.md). The random walk moves 5
   # degrees a frame (one in ten steps 20) rather than 3: fingertips 0.7-0.9 px closer on
   # three sets of recordings (0.2 on a fourth); as many runs lost (7 of 68 either way, over these
-  # eight recordings, 16 others and six more seeds of two; docs/results.md).
+  # eight recordings, 16 others and six more seeds of two; docs/results.md). Its hypotheses
+  # come from the paper's manifold proposal in the form that steps parallel to the nearest
+  # manifold from the parent (anchor: parent; 30 % plain random-walk children), not from
+  # the dynamics: pilot runs held 24 of 24 on these recordings against 23 of 24, and 93.3 %
+  # of the frames of the 28 held-out recordings against 90.1 % (10 and 11 of 56 runs lost;
+  # docs/results.md). The same tracker with the dynamics as its proposal is
+  # recommended_bootstrap.
   - name: recommended
+    state_space: configuration
+    motion_model: {name: k12}
+    prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
+    proposal:
+      name: manifold
+      params: {anchor: parent, sigma: 0.2, sigma_deg: 4.0, sigma_translation_px: 2.0,
+               defensive_fraction: 0.3, defensive_sigma_deg: 5.0}
+    likelihood:
+      name: edge_silhouette
+      params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
+               temperature: 4.0, edge: {exclusion: 3}}
+    update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
+    n_particles: 300
+    ess_threshold: 1.0
+  # the same with the dynamics as the proposal (the recommended tracker until the manifold
+  # proposal above)
+  - name: recommended_bootstrap
     state_space: configuration
     motion_model: {name: k12}
     prior: {name: heavy_tailed, params: {sigma_deg: 5.0, tail_prob: 0.1, tail_scale: 4.0}}
