@@ -254,9 +254,10 @@ def _manifold(
     walk; ``defensive_sigma_deg`` does not apply).
     """
 
-    if defensive == "dynamics" and defensive_sigma_deg is not None:
+    from_dynamics = defensive == "dynamics"
+    if from_dynamics and defensive_sigma_deg is not None:
         raise ValueError("defensive_sigma_deg applies to defensive: random_walk only")
-    if defensive == "dynamics" and not 0.0 < defensive_fraction < 1.0:
+    if from_dynamics and not 0.0 < defensive_fraction < 1.0:
         raise ValueError(
             f"defensive: dynamics needs defensive_fraction in (0, 1), got {defensive_fraction}"
         )
@@ -272,12 +273,12 @@ def _manifold(
         pose_cov=_pose_cov(
             state_space, sigma_translation_px, sigma_rotation_rad, sigma_log_scale, sigma_tilt_rad
         ),
-        defensive_fraction=0.0 if defensive == "dynamics" else defensive_fraction,
+        defensive_fraction=0.0 if from_dynamics else defensive_fraction,
         defensive_cov=dcov,
         basis_tolerance=basis_tolerance,
         anchor=anchor,
     )
-    if defensive == "random_walk":
+    if not from_dynamics:
         return walk
     return smc.MixtureProposal(
         [smc.BootstrapProposal(), walk], [defensive_fraction, 1.0 - defensive_fraction]

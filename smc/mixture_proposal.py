@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.special import logsumexp
 
-from smc.interfaces import TransitionPrior
+from smc.interfaces import TransitionPrior, recenter_parts
 
 __all__ = ["MixtureProposal"]
 
@@ -110,33 +110,28 @@ class MixtureProposal:
             children[mine] = drawn
         return children
 
+    def _mixed(self, method: str, *args: Any) -> np.ndarray:
+        """``log sum_k w_k q_k`` from each component's ``method`` (a log density)."""
+        terms = [lw + np.asarray(getattr(c, method)(*args), dtype=float)
+                 for lw, c in zip(self._log_weights, self.components, strict=True)]  # fmt: skip
+        return logsumexp(np.stack(terms), axis=0)
+
     def log_density(
         self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
     ) -> np.ndarray:
         """Pairwise ``log q(new[m] | parents[n])``: ``(M, D), (N, D) -> (M, N)``."""
-        terms = [
-            lw + np.asarray(c.log_density(new, parents, observation, prior), dtype=float)
-            for lw, c in zip(self._log_weights, self.components, strict=True)
-        ]
-        return logsumexp(np.stack(terms), axis=0)
+        return self._mixed("log_density", new, parents, observation, prior)
 
     def log_density_paired(
         self, new: np.ndarray, parents: np.ndarray, observation: Any, prior: TransitionPrior
     ) -> np.ndarray:
         """Paired ``log q(new[i] | parents[i])``: ``-> (N,)``."""
-        terms = [
-            lw + np.asarray(c.log_density_paired(new, parents, observation, prior), dtype=float)
-            for lw, c in zip(self._log_weights, self.components, strict=True)
-        ]
-        return logsumexp(np.stack(terms), axis=0)
+        return self._mixed("log_density_paired", new, parents, observation, prior)
 
     def recenter(self, particles: Any) -> None:
         """Pass the filter's weighted set before the frame on to the components that take it
         (:class:`smc.interfaces.Recentred`)."""
-        for comp in self.components:
-            follow = getattr(comp, "recenter", None)
-            if callable(follow):
-                follow(particles)
+        recenter_parts(self.components, particles)
 
     def __repr__(self) -> str:
         parts = ", ".join(

@@ -344,49 +344,39 @@ class ManifoldProposal:
         quad -= self._rank_one_factor[edge] * along * along
         return self._edge_log_norm[edge] - 0.5 * quad
 
-    def _interior_means(
-        self, edge: np.ndarray, position: np.ndarray, white_anchor: np.ndarray | None
-    ) -> np.ndarray:
-        """Whitened means of interior parents, ``(C, k)``.
+    def _centres(
+        self, articulation: np.ndarray, edge: np.ndarray, position: np.ndarray,
+        at_basis: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """Whitened centre ``L^-1 A (.)`` of each parent's manifold component, ``(N, k)``.
 
-        ``L^-1 A (s b_i + (1 - s) b_j)`` on the manifold, or the parents' own whitened
-        ``L^-1 A X`` (``white_anchor``) with ``anchor="parent"``.
+        On the manifold: ``s b_i + (1 - s) b_j`` inside an edge, the basis at one; with
+        ``anchor="parent"``, the parent's own articulation ``X``.
         """
-        if white_anchor is not None:
-            return white_anchor
-        return self._white_bases[self.edges[edge, 1]] + position[:, None] * self._white_dirs[edge]
-
-    def _white_anchor(self, articulation: np.ndarray) -> np.ndarray | None:
-        """``L^-1 A X`` of the parents when the walk starts at them, else ``None``."""
-        if self.anchor != "parent":
-            return None
-        return self._manifold_noise.whiten(articulation @ self.drift.T)
+        if self.anchor == "parent":
+            return self._manifold_noise.whiten(articulation @ self.drift.T)
+        out = self._white_bases[self.edges[edge, 1]] + position[:, None] * self._white_dirs[edge]
+        at = at_basis >= 0
+        out[at] = self._white_bases[at_basis[at]]
+        return out
 
     def _manifold_pairwise(
-        self,
-        white_new: np.ndarray,
-        edge: np.ndarray,
-        position: np.ndarray,
-        at_basis: np.ndarray,
-        white_anchor: np.ndarray | None,
+        self, white_new: np.ndarray, edge: np.ndarray, at_basis: np.ndarray, centres: np.ndarray
     ) -> np.ndarray:
         """Pairwise manifold-component log density ``(M, N)``."""
         out = np.empty((white_new.shape[0], edge.shape[0]))
         inner = at_basis < 0
         if np.any(inner):
-            white_means = self._interior_means(
-                edge[inner], position[inner], None if white_anchor is None else white_anchor[inner]
-            )
-            out[:, inner] = self._edge_terms(white_new, white_means, edge[inner])
+            out[:, inner] = self._edge_terms(white_new, centres[inner], edge[inner])
         if np.any(~inner):
-            if white_anchor is None:  # the walk starts at the basis: one column per basis
-                used, inverse = np.unique(at_basis[~inner], return_inverse=True)
-                mix = self._basis_mixture(white_new, self._white_bases[used], used)
+            if self.anchor == "manifold":  # parents at one basis share it: a column per basis
+                used, first, inverse = np.unique(
+                    at_basis[~inner], return_index=True, return_inverse=True
+                )
+                mix = self._basis_mixture(white_new, centres[~inner][first], used)
                 out[:, ~inner] = mix[:, inverse]
             else:
-                out[:, ~inner] = self._basis_mixture(
-                    white_new, white_anchor[~inner], at_basis[~inner]
-                )
+                out[:, ~inner] = self._basis_mixture(white_new, centres[~inner], at_basis[~inner])
         return out
 
     def _basis_mixture(
@@ -424,14 +414,14 @@ class ManifoldProposal:
                 and np.array_equal(cached[0], parents)):  # fmt: skip
             return cached[1]
         pose_dim = self.state_space.pose_dim
-        edge, position, at_basis = self.locate(parents[:, pose_dim:])
+        art = parents[:, pose_dim:]
+        edge, position, at_basis = self.locate(art)
         out = (
             edge,
-            position,
             at_basis,
+            self._centres(art, edge, position, at_basis),
             self._pose.whiten(parents[:, :pose_dim]),
-            self._defensive.whiten(parents[:, pose_dim:]),
-            self._white_anchor(parents[:, pose_dim:]),
+            self._defensive.whiten(art),
         )
         self._parent_memo = (parents.copy(), out)
         return out
@@ -443,7 +433,7 @@ class ManifoldProposal:
         dim, pose_dim = self.state_space.dim, self.state_space.pose_dim
         new = _check_states(new, dim, "new")
         parents = _check_states(parents, dim, "parents")
-        edge, position, at_basis, white_pose, white_walk, white_anchor = self._parent_side(parents)
+        edge, at_basis, centres, white_pose, white_walk = self._parent_side(parents)
 
         def block(new_rows: np.ndarray) -> np.ndarray:
             pose_term = self._pose.log_norm - 0.5 * sq_dist(
@@ -455,9 +445,7 @@ class ManifoldProposal:
                     self._defensive.whiten(new_rows[:, pose_dim:]), white_walk
                 )
             white_new = self._manifold_noise.whiten(new_rows[:, pose_dim:])
-            manifold_term = self._manifold_pairwise(
-                white_new, edge, position, at_basis, white_anchor
-            )
+            manifold_term = self._manifold_pairwise(white_new, edge, at_basis, centres)
             return self._mix(pose_term, manifold_term, defensive_term)
 
         return in_row_blocks(
@@ -479,25 +467,24 @@ class ManifoldProposal:
         defensive_term = self._defensive.log_density_paired(
             new[:, pose_dim:], parents[:, pose_dim:]
         )
-        edge, position, at_basis = self.locate(parents[:, pose_dim:])
-        white_anchor = self._white_anchor(parents[:, pose_dim:])
+        art = parents[:, pose_dim:]
+        edge, position, at_basis = self.locate(art)
+        centres = self._centres(art, edge, position, at_basis)
         white_new = self._manifold_noise.whiten(new[:, pose_dim:])
         manifold_term = np.empty(new.shape[0])
         inner = at_basis < 0
         if np.any(inner):
-            white_means = self._interior_means(
-                edge[inner], position[inner], None if white_anchor is None else white_anchor[inner]
-            )
             manifold_term[inner] = self._edge_terms_paired(
-                white_new[inner], white_means, edge[inner]
+                white_new[inner], centres[inner], edge[inner]
             )
         if np.any(~inner):
             basis = at_basis[~inner]
             edges_at = self._edges_at[basis]  # (n, width)
             valid = edges_at >= 0
             rows = np.repeat(np.arange(basis.shape[0]), edges_at.shape[1])[valid.ravel()]
-            centres = self._white_bases[basis] if white_anchor is None else white_anchor[~inner]
-            vals = self._edge_terms_paired(white_new[~inner][rows], centres[rows], edges_at[valid])
+            vals = self._edge_terms_paired(
+                white_new[~inner][rows], centres[~inner][rows], edges_at[valid]
+            )
             full = np.full(edges_at.shape, -np.inf)
             full[valid] = vals
             manifold_term[~inner] = logsumexp(full, axis=1) - np.log(self.degree[basis])

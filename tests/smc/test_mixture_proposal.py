@@ -7,6 +7,7 @@ import pytest
 from scipy.stats import norm
 
 import smc
+from tests.smc.models import model_1d
 
 
 class FirstComponentDensity(smc.MixtureProposal):
@@ -19,18 +20,6 @@ class FirstComponentDensity(smc.MixtureProposal):
         return self.components[0].log_density(new, parents, observation, prior)
 
 
-def _model():
-    initial = smc.GaussianInitial(np.zeros(1), np.eye(1))
-    prior = smc.LinearGaussianPrior(np.eye(1) * 0.9, np.eye(1) * 0.5)
-    likelihood = smc.LinearGaussianLikelihood(np.eye(1), np.eye(1) * 0.3)
-    rng = np.random.default_rng(5)
-    x, zs = 0.0, []
-    for _ in range(15):
-        x = 0.9 * x + np.sqrt(0.5) * rng.standard_normal()
-        zs.append([x + np.sqrt(0.3) * rng.standard_normal()])
-    return initial, prior, likelihood, np.asarray(zs)
-
-
 def _mixture(cls=smc.MixtureProposal):
     # the dynamics and a narrow random walk that, alone, would under-cover the posterior
     return cls([smc.BootstrapProposal(), smc.GaussianRandomWalkProposal(0.05)], [0.3, 0.7])
@@ -39,7 +28,8 @@ def _mixture(cls=smc.MixtureProposal):
 def _runs(proposal, weighting="standard", seeds=range(4), n=2000):
     """Per-frame z-scores of the seeds' mean error against the Kalman filter (Monte Carlo
     error from the particles' ESS), and the evidence ratios Z-hat / Z."""
-    initial, prior, likelihood, zs = _model()
+    m = model_1d(15)
+    initial, prior, likelihood, zs = m.initial, m.prior, m.likelihood, m.observations
     exact = smc.kalman_filter(initial, prior, likelihood, zs)
     errs, ess, ratios = [], [], []
     for seed in seeds:
