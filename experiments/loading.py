@@ -470,11 +470,22 @@ LATER_DEFAULTS: dict[tuple[str, str], Any] = {
     ("likelihood.edge_silhouette", "natural_prior_dof"): None,
     ("proposal.manifold", "anchor"): "manifold",
     ("proposal.manifold", "defensive"): "random_walk",
+    ("likelihood.edge_silhouette", "silhouette.rasterise"): False,
+    ("likelihood.silhouette", "rasterise"): False,
 }
 
 
-def _drop_later(section: str, values: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in values.items() if LATER_DEFAULTS.get((section, k), ...) != v}
+def _drop_later(section: str, values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``values`` without the later defaults at their old value; a nested parameter group
+    (e.g. the edge + silhouette likelihood's ``silhouette``) as ``"group.key"``."""
+    out = {}
+    for k, v in values.items():
+        key = prefix + k
+        if isinstance(v, dict):
+            out[k] = _drop_later(section, v, key + ".")
+        elif LATER_DEFAULTS.get((section, key), ...) != v:
+            out[k] = v
+    return out
 
 
 def _without_later_defaults(method: Any) -> Any:

@@ -91,7 +91,7 @@ methods:
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
-               temperature: 4.0, edge: {exclusion: 3}}
+               temperature: 4.0, edge: {exclusion: 3}, silhouette: {rasterise: true}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0

@@ -9,7 +9,10 @@
 #     moves ~3 degrees a frame, and one in ten jumps ~12 (real motion is fast in bursts:
 #     95th percentile 3.4 degrees, maximum 26);
 #   * how particles meet the observation (update: smc.TemperedUpdate, PartitionedUpdate,
-#     AnnealedUpdate).
+#     AnnealedUpdate);
+#   * (recommended, manifold_parallel) the silhouette term measured on the image's pixels
+#     (silhouette: {rasterise: true}): by quadrature a finger folded over the palm was
+#     counted twice, and paid for it, so the image terms preferred such poses to the truth.
 # The comparison: python benchmarks/robust_tracking.py --workers 2 (8 test recordings,
 # 3 seeds, full length up to 300 frames); the budget is likelihood evaluations per frame.
 name: robust_tracking
@@ -120,7 +123,7 @@ methods:
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
-               temperature: 4.0, edge: {exclusion: 3}}
+               temperature: 4.0, edge: {exclusion: 3}, silhouette: {rasterise: true}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 4}}
     n_particles: 300
     ess_threshold: 1.0
@@ -233,7 +236,7 @@ methods:
     likelihood:
       name: edge_silhouette
       params: {natural_prior: 4.0, natural_prior_adapt: 0.5, natural_prior_adapt_within: 1.0,
-               temperature: 4.0, edge: {exclusion: 3}}
+               temperature: 4.0, edge: {exclusion: 3}, silhouette: {rasterise: true}}
     update: {name: tempered, params: {target_ess: 0.5, n_moves: 2, max_stages: 3}}
     n_particles: 140
     ess_threshold: 1.0

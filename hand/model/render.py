@@ -26,12 +26,15 @@ from __future__ import annotations
 import numpy as np
 
 from hand.model.kinematics import Projection
+from hand.tracking._kernels import union_overlap_kernel
 
 __all__ = [
     "DEFAULT_IMAGE_SHAPE",
     "render_labels",
     "render_silhouettes",
     "silhouette_area",
+    "silhouette_overlap",
+    "link_overlap",
     "label_dtype",
 ]
 
@@ -221,3 +224,84 @@ def silhouette_area(
             starts // (H * W), weights=gain, minlength=part.n_poses
         ).astype(np.int64)
     return area
+
+
+def _image(image: np.ndarray) -> np.ndarray:
+    image = np.asarray(image, dtype=float)
+    if image.ndim != 2 or image.size == 0:
+        raise ValueError(f"image must be a non-empty 2-D array (H, W), got shape {image.shape}")
+    return image
+
+
+def silhouette_overlap(proj: Projection, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each pose's union silhouette: its area and the sum of ``image`` over it, (N,) each.
+
+    The pixels are the renderer's (:func:`render_silhouettes`), every pixel counted once
+    however many patches cover it, so a patch over another adds no area. Computed from the
+    row spans (merged per row) and the rows' prefix sums of ``image``, in a compiled loop: no
+    image per pose is built.
+
+    Parameters
+    ----------
+    proj
+        N projected poses.
+    image
+        ``(H, W)`` values to sum (e.g. a silhouette, smoothed or not); its shape is the
+        image's.
+
+    Returns
+    -------
+    area, overlap
+        ``(N,)`` float: pixels of the union inside the image, and ``sum image`` over them.
+
+    Examples
+    --------
+    >>> from hand.model.cardboard import cardboard_hand, named_pose
+    >>> from hand.model.kinematics import ArticulatedModel
+    >>> proj = ArticulatedModel(cardboard_hand()).project(named_pose("fist")[None], [160, 120])
+    >>> area, overlap = silhouette_overlap(proj, np.ones((240, 320)))
+    >>> bool(area[0] == overlap[0] == render_silhouettes(proj)[0].sum())
+    True
+    """
+    _check(proj)
+    image = _image(image)
+    prefix = np.zeros((image.shape[0], image.shape[1] + 1))
+    np.cumsum(image, axis=1, out=prefix[:, 1:])
+    return union_overlap_kernel(np.ascontiguousarray(proj.quads, dtype=np.float64), prefix)
+
+
+def link_overlap(proj: Projection, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per link, the pixels it owns in the rendered labels and the sum of ``image`` over them.
+
+    The per-link split of :func:`silhouette_overlap` (the rows sum to it): a pixel under
+    several patches belongs to the nearest (:func:`render_labels`).
+
+    Parameters
+    ----------
+    proj
+        N projected poses of an L-link model.
+    image
+        ``(H, W)`` values to sum.
+
+    Returns
+    -------
+    area, overlap
+        ``(N, L)`` float each.
+    """
+    _check(proj)
+    image = _image(image)
+    H, W = image.shape
+    n, L = proj.depth.shape
+    area, overlap = np.zeros((n, L)), np.zeros((n, L))
+    blocks = _blocks(n, H, W)
+    for a in blocks:
+        part = proj.take(slice(a, a + blocks.step))
+        labels = render_labels(part, (H, W)).reshape(part.n_poses, -1)
+        pose, pixel = np.nonzero(labels >= 0)
+        key = pose * L + labels[pose, pixel]
+        size = part.n_poses * L
+        area[a : a + part.n_poses] = np.bincount(key, minlength=size).reshape(-1, L)
+        overlap[a : a + part.n_poses] = np.bincount(
+            key, weights=image.reshape(-1)[pixel], minlength=size
+        ).reshape(-1, L)
+    return area, overlap

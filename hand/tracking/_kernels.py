@@ -543,3 +543,128 @@ def silhouette_kernel(quads, occluded, w_point, img, h, w):
             area[p, l] = area_sum
             overlap[p, l] = overlap_sum
     return area, overlap
+
+
+# ------------------------------------------------------------------ rasterised union area
+@_jit
+def union_overlap_kernel(quads, prefix):
+    """Area of each pose's union of convex quads and the sum of an image over it.
+
+    ``quads (N, L, 4, 2)``; ``prefix (H, W + 1)`` the rows' prefix sums of the image
+    (``prefix[r, c]`` = the sum of its first ``c`` pixels of row ``r``). A pixel belongs to
+    a quad when its centre lies inside: the renderer's rule and arithmetic
+    (:func:`hand.model.render._link_spans`, float32 row bounds, left edges inclusive, right
+    exclusive), so the pixels are those :func:`hand.model.render.render_silhouettes` fills.
+    Per pose the row spans of all links are sorted and merged, so a pixel under several
+    quads counts once. Returns ``area, overlap (N,)``.
+    """
+    n, n_links = quads.shape[0], quads.shape[1]
+    h, w = prefix.shape[0], prefix.shape[1] - 1
+    area = np.zeros(n)
+    overlap = np.zeros(n)
+    span_row = np.empty(n_links * h, dtype=np.int64)
+    span_lo = np.empty(n_links * h, dtype=np.int64)
+    span_hi = np.empty(n_links * h, dtype=np.int64)
+    row_start = np.zeros(h + 1, dtype=np.int64)
+    slot_lo = np.empty(n_links * h, dtype=np.int64)
+    slot_hi = np.empty(n_links * h, dtype=np.int64)
+    lo_a = np.empty(4, dtype=np.float32)
+    lo_b = np.empty(4, dtype=np.float32)
+    hi_a = np.empty(4, dtype=np.float32)
+    hi_b = np.empty(4, dtype=np.float32)
+    alphas = np.empty(4)
+    betas = np.empty(4)
+    sides = np.zeros(4, dtype=np.int64)
+    flat = prefix.ravel()
+    for p in range(n):
+        m = 0
+        for l in range(n_links):
+            twice = 0.0
+            for k in range(4):
+                k1 = (k + 1) % 4
+                x0, y0 = quads[p, l, k, 0], quads[p, l, k, 1]
+                twice += x0 * quads[p, l, k1, 1] - quads[p, l, k1, 0] * y0
+            if twice == 0.0 or twice != twice:
+                continue  # degenerate (zero-area) quad: covers nothing
+            sgn = 1.0 if twice > 0.0 else -1.0
+            top, bottom = -np.inf, np.inf
+            y_min, y_max = np.inf, -np.inf
+            n_lo, n_hi = 0, 0
+            for k in range(4):
+                sides[k] = 0
+                k1 = (k + 1) % 4
+                x, y = quads[p, l, k, 0], quads[p, l, k, 1]
+                ex, ey = quads[p, l, k1, 0] - x, quads[p, l, k1, 1] - y
+                y_min, y_max = min(y_min, y), max(y_max, y)
+                a_, c1, c0 = -sgn * ey, sgn * ex, sgn * (ey * x - ex * y)
+                if a_ > 0.0:
+                    sides[k] = 1
+                elif a_ < 0.0:
+                    sides[k] = -1
+                else:
+                    y_edge = -c0 / c1
+                    if c1 > 0.0:
+                        top = max(top, np.ceil(y_edge))
+                    elif c1 < 0.0:
+                        bottom = min(bottom, np.floor(y_edge))
+                alphas[k] = -c1 / a_ if a_ != 0.0 else 0.0
+                betas[k] = -c0 / a_ if a_ != 0.0 else 0.0
+            r0 = min(max(max(np.floor(y_min), top), 0.0), float(h))
+            r1 = min(max(min(np.ceil(y_max), bottom), -1.0), float(h - 1))
+            for k in range(4):
+                if sides[k] == 1 and n_lo < 3:  # the renderer keeps three slots a side
+                    lo_a[n_lo] = np.float32(alphas[k])
+                    lo_b[n_lo] = np.float32(betas[k] + alphas[k] * r0)
+                    n_lo += 1
+                elif sides[k] == -1 and n_hi < 3:
+                    hi_a[n_hi] = np.float32(alphas[k])
+                    hi_b[n_hi] = np.float32(betas[k] + alphas[k] * r0)
+                    n_hi += 1
+            for i in range(int(r1 - r0 + 1.0)):
+                kf = np.float32(i)
+                lo = np.float32(-np.inf)
+                for j in range(n_lo):
+                    lo = max(lo, np.float32(lo_a[j] * kf) + lo_b[j])
+                hi = np.float32(np.inf)
+                for j in range(n_hi):
+                    hi = min(hi, np.float32(hi_a[j] * kf) + hi_b[j])
+                lo = min(max(np.ceil(lo), 0.0), float(w))
+                hi = min(max(np.ceil(hi), 0.0), float(w))
+                if hi > lo:
+                    span_row[m], span_lo[m], span_hi[m] = int(r0) + i, int(lo), int(hi)
+                    m += 1
+        # bucket the spans by row (a counting sort), sort each row's few spans by their
+        # start (insertion sort) and merge them
+        row_start[:] = 0
+        for t in range(m):
+            row_start[span_row[t] + 1] += 1
+        for r in range(h):
+            row_start[r + 1] += row_start[r]
+        for t in range(m):
+            r = span_row[t]
+            j = row_start[r]
+            slot_lo[j], slot_hi[j] = span_lo[t], span_hi[t]
+            row_start[r] += 1
+        a_sum, o_sum = 0.0, 0.0
+        begin = 0
+        for r in range(h):
+            end = row_start[r]  # after the placement pass: the end of row r's bucket
+            for a_ in range(begin + 1, end):  # insertion sort by start
+                lo_v, hi_v = slot_lo[a_], slot_hi[a_]
+                b_ = a_ - 1
+                while b_ >= begin and slot_lo[b_] > lo_v:
+                    slot_lo[b_ + 1], slot_hi[b_ + 1] = slot_lo[b_], slot_hi[b_]
+                    b_ -= 1
+                slot_lo[b_ + 1], slot_hi[b_ + 1] = lo_v, hi_v
+            reach = 0
+            base = r * (w + 1)
+            for a_ in range(begin, end):
+                first = max(slot_lo[a_], reach)
+                if slot_hi[a_] > first:
+                    a_sum += slot_hi[a_] - first
+                    o_sum += flat[base + slot_hi[a_]] - flat[base + first]
+                    reach = slot_hi[a_]
+            begin = end
+        area[p] = a_sum
+        overlap[p] = o_sum
+    return area, overlap

@@ -19,6 +19,15 @@ strongly correlated, so ``c = log((1 - eps) / eps) / A_c`` counts blocks of ``A_
 as independent (the default ``c = 0.05``: e.g. ``eps = 0.1`` and ``A_c = 44`` px, a block
 about a finger wide). Unlike the area terms it says *where* the model should be: a finger
 moved off the silhouette costs ``2 c`` per pixel it uncovers, whatever the total area.
+
+``rasterise=True`` measures ``A_M`` and ``A_{M and I}`` on the image's own pixels instead,
+the union of the patches as the renderer fills it (:func:`hand.model.render.silhouette_overlap`:
+row spans and prefix sums, every pixel once). The quadrature resolves overlaps only at its
+grid points, so a patch lying over a larger one between the latter's points is counted
+twice; inside the silhouette that *pays* ``c`` per pixel counted twice, and hypotheses that
+fold fingers over the palm win. On rendered test motion (`s7_screwdriver_t3`) the
+quadrature put a tracker's estimate 610 px of symmetric difference *below* zero (45 nats
+above the truth), while on the pixels the truth wins by 13 nats.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
+from hand.model.render import link_overlap, silhouette_overlap
 from hand.tracking import _kernels
 from hand.tracking.occlusion import (
     ProjectedStates,
@@ -86,6 +96,10 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         (``"overlap"`` and ``"pixels"``; 0 reads it raw).
     clip_joints
         Clip joint angles to the model's limits before projecting.
+    rasterise
+        Measure the model's area and its overlap with the silhouette on the image's pixels
+        (exact, every pixel once) instead of by quadrature (see
+        :mod:`hand.tracking.silhouette`). ``grid`` is then unused.
     """
 
     def __init__(
@@ -99,8 +113,12 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         grid: tuple[int, int] = (5, 3),
         blur: float = 1.5,
         clip_joints: bool = False,
+        rasterise: bool = False,
     ) -> None:
         super().__init__(model, state_space, clip_joints)
+        if not isinstance(rasterise, (bool, np.bool_)):
+            raise TypeError(f"rasterise must be True or False, got {rasterise!r}")
+        self.rasterise = bool(rasterise)
         if mode not in ("pixels", "area", "overlap"):
             raise ValueError(f"mode must be 'pixels', 'area' or 'overlap', got {mode!r}")
         if not (math.isfinite(sigma_a) and sigma_a > 0):
@@ -150,7 +168,9 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         return self._row_starts, self._row_ends
 
     def register_points(self, batch: ProjectedStates) -> None:
-        """Register this term's quadrature points with ``batch``."""
+        """Register this term's quadrature points with ``batch`` (none when rasterising)."""
+        if self.rasterise:
+            return
         n, l = batch.projection.quads.shape[:2]
         nu, nv = self.grid
         batch._add_lines(("area", id(self)), (n, l, nv, nu), *self.line_weights)
@@ -173,6 +193,8 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
         A pixel under several patches counts once, for the patch in front.
         """
         image, _ = self._silhouette(observation)
+        if self.rasterise:
+            return link_overlap(batch.projection, image)
         h, w = image.shape
         quads, _ = batch.geometry()
         self.register_points(batch)
@@ -185,6 +207,8 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
 
     def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
         """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
+        if self.rasterise:
+            return silhouette_overlap(batch.projection, self._silhouette(observation)[0])
         area, overlap = self.link_areas(batch, observation)
         return area.sum(axis=1), overlap.sum(axis=1)
 

@@ -98,6 +98,12 @@ def test_settings_added_later_keep_the_hash_of_configs_written_before_them(tmp_p
     assert config_hash(data) == config_hash(cfg)
     parallel = load_config(write(tmp_path, BASE), ["methods.man.proposal.params.anchor=parent"])
     assert config_hash(parallel) != config_hash(cfg)
+    # a nested parameter group: the silhouette term's rasterise, off, is the term before it
+    data = cfg.model_dump(mode="json")
+    assert data["methods"][0]["likelihood"]["params"]["silhouette"].pop("rasterise") is False
+    assert config_hash(data) == config_hash(cfg)
+    pixels = ["methods.cond.likelihood.params.silhouette.rasterise=true"]
+    assert config_hash(load_config(write(tmp_path, BASE), pixels)) != config_hash(cfg)
 
 
 MALFORMED = [
