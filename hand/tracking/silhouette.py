@@ -25,9 +25,9 @@ the union of the patches as the renderer fills it (:func:`hand.model.render.silh
 row spans and prefix sums, every pixel once). The quadrature resolves overlaps only at its
 grid points, so a patch lying over a larger one between the latter's points is counted
 twice; inside the silhouette that *pays* ``c`` per pixel counted twice, and hypotheses that
-fold fingers over the palm win. On rendered test motion (`s7_screwdriver_t3`) the
-quadrature put a tracker's estimate 610 px of symmetric difference *below* zero (45 nats
-above the truth), while on the pixels the truth wins by 13 nats.
+fold fingers over the palm win. On rendered test motion (``s7_screwdriver_t3``, frame 80)
+the quadrature put a tracker's estimate at a symmetric difference of -611 px (impossible;
+45 nats above the truth), while on the pixels the truth wins by 13 nats.
 """
 
 from __future__ import annotations
