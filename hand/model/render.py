@@ -35,6 +35,8 @@ __all__ = [
     "silhouette_area",
     "silhouette_overlap",
     "link_overlap",
+    "row_prefix_sums",
+    "union_overlap",
     "label_dtype",
 ]
 
@@ -202,28 +204,13 @@ def silhouette_area(
 ) -> np.ndarray:
     """Area (pixels inside the image) of each pose's union silhouette, int64 (N,).
 
-    Computed from the row spans alone (the union length of overlapping spans per row), so it
-    builds no image at all.
+    :func:`silhouette_overlap`'s area: the row spans merged per row, no image per pose.
     """
     _check(proj)
     H, W = _shape(image_shape)
-    n = proj.n_poses
-    area = np.zeros(n, dtype=np.int64)
-    blocks = _blocks(n, H, W)
-    for a in blocks:
-        part = proj.take(slice(a, a + blocks.step))
-        starts, counts, _, _ = _spans(part, H, W)
-        order = np.argsort(starts, kind="stable")
-        starts, ends = starts[order], starts[order] + counts[order]
-        # spans never cross a row, so one running maximum over the sorted flat spans gives,
-        # for each span, how far the previous spans of its row already reach
-        reach = np.maximum.accumulate(ends)
-        covered_before = np.concatenate([[0], reach[:-1]])
-        gain = np.clip(ends - np.maximum(starts, covered_before), 0, None)
-        area[a : a + part.n_poses] = np.bincount(
-            starts // (H * W), weights=gain, minlength=part.n_poses
-        ).astype(np.int64)
-    return area
+    ones = np.broadcast_to(np.arange(W + 1, dtype=float), (H, W + 1))
+    area, _ = union_overlap(proj, np.ascontiguousarray(ones))
+    return area.astype(np.int64)
 
 
 def _image(image: np.ndarray) -> np.ndarray:
@@ -264,9 +251,20 @@ def silhouette_overlap(proj: Projection, image: np.ndarray) -> tuple[np.ndarray,
     True
     """
     _check(proj)
+    return union_overlap(proj, row_prefix_sums(image))
+
+
+def row_prefix_sums(image: np.ndarray) -> np.ndarray:
+    """``(H, W + 1)``: ``out[r, c]`` is the sum of the first ``c`` pixels of row ``r``."""
     image = _image(image)
     prefix = np.zeros((image.shape[0], image.shape[1] + 1))
     np.cumsum(image, axis=1, out=prefix[:, 1:])
+    return prefix
+
+
+def union_overlap(proj: Projection, prefix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`silhouette_overlap` from the image's :func:`row_prefix_sums`, for callers that
+    score many batches against one image (the silhouette term keeps them per frame)."""
     return union_overlap_kernel(np.ascontiguousarray(proj.quads, dtype=np.float64), prefix)
 
 

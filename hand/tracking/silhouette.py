@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from hand.model.render import link_overlap, silhouette_overlap
+from hand.model.render import link_overlap, row_prefix_sums, union_overlap
 from hand.tracking import _kernels
 from hand.tracking.occlusion import (
     ProjectedStates,
@@ -187,6 +187,14 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
             cache[key] = (np.ascontiguousarray(image), float(np.count_nonzero(mask)))
         return cache[key]
 
+    def _prefix(self, observation: Any) -> np.ndarray:
+        """The read silhouette's row prefix sums (memoised per frame: every batch reuses them)."""
+        cache = _observation_cache(observation)
+        key = ("SilhouetteLikelihood.prefix", self.blur if self.mode != "area" else None)
+        if key not in cache:
+            cache[key] = row_prefix_sums(self._silhouette(observation)[0])
+        return cache[key]
+
     def link_areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
         """``A_M`` and ``A_{M and I}`` per hypothesis and link, ``(N, L)`` each (pixels).
 
@@ -208,7 +216,7 @@ class SilhouetteLikelihood(_ProjectedLikelihood):
     def areas(self, batch: ProjectedStates, observation: Any) -> tuple[np.ndarray, np.ndarray]:
         """``A_M`` and ``A_{M and I}`` per hypothesis, ``(N,)`` each (pixels)."""
         if self.rasterise:
-            return silhouette_overlap(batch.projection, self._silhouette(observation)[0])
+            return union_overlap(batch.projection, self._prefix(observation))
         area, overlap = self.link_areas(batch, observation)
         return area.sum(axis=1), overlap.sum(axis=1)
 
